@@ -53,6 +53,7 @@ DEFAULT_TIMESTEP_S = 1e-5
 ASSUMED_CONTACTS = 8.0  # first guess of simultaneous tooth contacts per plate (calibration replaces it)
 
 CCD_TOLERANCE_M = 1e-10  # convex-collision tolerance (m): far below the tooth deflections (~1e-5 m)
+CONTACT_MODELS = ("mesh", "planar")  # tooth contact: MuJoCo's mesh collision, or mbsim.planar's kernel
 CONTACT_OFFSET_M = 0.0  # optional inward offset of the collision pieces (margin restores the gap); 0 = off
 COLLISION_GROUP = 3  # geom group of the tooth collision pieces (visual gears are group 1)
 COLLISION_WIDTH_MODULES = 0.5  # axial width of the collision prisms, in modules (see collision_width)
@@ -81,6 +82,11 @@ class BuildOptions:
     multiccd: bool = False  # True only to show why it is off (several contacts per convex pair)
     contact_offset_m: float = CONTACT_OFFSET_M  # collision pieces shrunk by this, margin twice it
     pair_slots: int = 0  # > 0: teeth collide only through this many explicit pairs (mbsim.pruning.PairFilter)
+    contact_model: str = "mesh"  # "mesh": MuJoCo collides the tooth prisms; "planar": mbsim.planar (no tooth geoms)
+
+    def __post_init__(self):
+        if self.contact_model not in CONTACT_MODELS:
+            raise DesignError(f"contact_model = {self.contact_model!r}; allowed: {', '.join(CONTACT_MODELS)}")
 
 
 def plate_names(design) -> list[str]:
@@ -372,7 +378,7 @@ def collision_width(design) -> float:
 
 def _add_teeth(spec, design, case, options: BuildOptions, teeth_mod) -> None:
     """Tooth meshes and geoms: thin convex collision prisms per plate layer (group 3) and full-width
-    visual gears (group 1, no collision)."""
+    visual gears (group 1, no collision). With ``contact_model="planar"`` only the visual gears."""
     n = design.layout.n_plates
     lb = design.layout.bearing_offset_m
     pieces = teeth_mod.gear_pieces(design, n_slices=options.n_slices, flank_points=options.flank_points)
@@ -386,8 +392,9 @@ def _add_teeth(spec, design, case, options: BuildOptions, teeth_mod) -> None:
     friction = [contact.friction, 0.005, 0.0001]
     wc = collision_width(design)
     off = options.contact_offset_m
+    collide = options.contact_model == "mesh"  # "planar": mbsim.planar collides the pieces, no geoms here
     for prefix, group in (("output", pieces.output), ("plate", pieces.plate)):
-        for piece in group:
+        for piece in group if collide else ():
             # the piece's convex hull (what MuJoCo collides) extruded by trimesh: a watertight convex prism
             mesh = teeth_mod.prism_mesh(teeth_mod.hull_polygon(teeth_mod.shrink(piece.polygon, off)), wc)
             spec.add_mesh(name=f"{prefix}_{piece.name}", uservert=np.asarray(mesh.vertices).ravel().tolist(),
@@ -402,7 +409,7 @@ def _add_teeth(spec, design, case, options: BuildOptions, teeth_mod) -> None:
     blue, amber = [0.35, 0.45, 0.75, 1], [0.8, 0.6, 0.3, 1]
     pairs_mode = options.pair_slots > 0
     bits = (lambda i: 0) if pairs_mode else layer_bits
-    for i in range(n):
+    for i in range(n if collide else 0):
         zi = plate_z(design, i)
         for j in range(z1):
             for piece in pieces.output:
@@ -413,14 +420,14 @@ def _add_teeth(spec, design, case, options: BuildOptions, teeth_mod) -> None:
     for i in range(n):
         plate = spec.body(f"n{i + 1}")
         gamma = plate_tooth_turn(design, i)
-        for k in range(z2):
+        for k in range(z2 if collide else 0):
             for piece in pieces.plate:
                 plate.add_geom(name=f"n{i + 1}_tooth{k:02d}_{piece.name}", meshname=f"plate_{piece.name}",
                                pos=[-lb, 0.0, 0.0], quat=_quat_z(gamma + 2 * math.pi * k / z2),
                                contype=0, conaffinity=bits(i), rgba=amber, **common)
         _visual(plate, f"n{i + 1}_ring_gear", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="plate_gear_visual",
                 pos=[-lb, 0.0, 0.0], quat=_quat_z(gamma), rgba=amber)
-    if pairs_mode:
+    if pairs_mode and collide:
         housing = spec.body("housing")
         _visual(housing, "pair_dummy_a", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1e-3], pos=[0.0, 0.0, 1.0],
                 group=4)

@@ -134,7 +134,8 @@ def static_run(design, case, contact: ContactParams, *, theta_c: float, options:
     # critical damping of the output rotation on the mesh (statics unchanged)
     k_rot = design.layout.n_plates * design.mesh.mean_stiffness_N_per_m * proto.rb1**2
     m.dof_damping[m.joint("output").dofadr[0]] = 2 * math.sqrt(k_rot * design.output_gear.inertia_kg_m2)
-    proto.filter = pruning.SectorFilter(m, design, static_case)
+    if proto.planar is None:
+        proto.filter = pruning.SectorFilter(m, design, static_case)
     from reducer.kinematics import step_ramp
 
     ramp = static_case.ramp_time_s
@@ -142,16 +143,14 @@ def static_run(design, case, contact: ContactParams, *, theta_c: float, options:
     n_avg = max(1, n_steps // 6)
     act = proto.idx.act
     acc = []
-    import mujoco
 
     for k in range(n_steps):
         d.ctrl[act["input_drive"]] = 0.0
         d.ctrl[act["input_drive_rate"]] = 0.0
         d.ctrl[act["load"]] = torque * step_ramp(d.time, ramp)
-        proto.filter.update(d)
-        mujoco.mj_step(m, d)
+        proto.raw_step()
         if k >= n_steps - n_avg and k % 10 == 0:
-            mujoco.mj_forward(m, d)
+            proto.forward()
             acc.append(proto.measure())
     proto.check_finite()
     force = np.mean([-r["mesh_torque"] / proto.rb1 for r in acc], axis=0)

@@ -188,7 +188,15 @@ class Prototype:
         self.a_w, self.alpha_w = pair.centre_distance, pair.working_pressure_angle
         self.ratio = speed_ratio(design)
         self.phases = [2 * math.pi * i / self.n for i in range(self.n)]
-        self.filter = None
+        self.filter = None  # mesh contact: a collision filter of mbsim.pruning, updated before steps
+        self.planar = None  # planar contact: the mbsim.planar kernel that applies the tooth forces
+        if self.options.contact_model == "planar":
+            from mbsim.planar import PlanarContact
+
+            o = self.options
+            self.planar = PlanarContact(model, design, case, contact=o.contact or builder.default_contact(design),
+                                        n_slices=o.n_slices, flank_points=o.flank_points,
+                                        offset_m=o.contact_offset_m)
 
     # --- driving ---------------------------------------------------------------------------------------
     def set_controls(self, t: float, *, load_scale: float = 1.0) -> None:
@@ -200,22 +208,41 @@ class Prototype:
         ctrl[self.idx.act["load"]] = load_scale * c.load_torque_N_m * step_ramp(t, ramp)
 
     def step(self, nstep: int = 1) -> None:
-        m, d = self.model, self.data
+        """``nstep`` steps, the controls set before each."""
+        d = self.data
         for _ in range(nstep):
             self.set_controls(d.time)
-            if self.filter is not None:
-                self.filter.update(d)
-            mujoco.mj_step(m, d)
+            self.raw_step()
         self.check_finite()
+
+    def raw_step(self) -> None:
+        """One step with the controls as they are: the collision filter updated, or the planar forces applied."""
+        m, d = self.model, self.data
+        if self.planar is not None:
+            self.planar.step(m, d, 1)
+            return
+        if self.filter is not None:
+            self.filter.update(d)
+        mujoco.mj_step(m, d)
 
     def advance(self, nstep: int) -> None:
         """``nstep`` steps in MuJoCo with the controls of the interval's mid-time (the filter updated first)."""
         m, d = self.model, self.data
         self.set_controls(d.time + 0.5 * nstep * m.opt.timestep)
-        if self.filter is not None:
-            self.filter.update_block(d, nstep)
-        mujoco.mj_step(m, d, nstep)
+        if self.planar is not None:
+            self.planar.step(m, d, nstep)
+        else:
+            if self.filter is not None:
+                self.filter.update_block(d, nstep)
+            mujoco.mj_step(m, d, nstep)
         self.check_finite()
+
+    def forward(self) -> None:
+        """``mj_forward`` at the current state, with the planar contact forces of that state when planar."""
+        if self.planar is not None:
+            self.planar.forward(self.model, self.data)
+        else:
+            mujoco.mj_forward(self.model, self.data)
 
     def hold(self, theta_c: float) -> None:
         """Put the drive's target angle at ``theta_c`` (static runs): the activation of ``input_drive``."""
@@ -248,7 +275,11 @@ class Prototype:
         qadr, dadr = self.idx.qadr, self.idx.dadr
         qpos, qvel = d.qpos, d.qvel
         theta_c, omega_c = float(qpos[qadr["input_crank"]]), float(qvel[dadr["input_crank"]])
-        force, vec, torque, count = contact_forces(m, d, self.idx, n)
+        if self.planar is not None:
+            st = self.planar.stats
+            force, vec, torque, count = st[:, 0].copy(), st[:, 1:3].copy(), st[:, 3].copy(), st[:, 4].copy()
+        else:
+            force, vec, torque, count = contact_forces(m, d, self.idx, n)
         u_w = np.array([qpos[qadr["output_x"]], qpos[qadr["output_y"]]])
         du_w = np.array([qvel[dadr["output_x"]], qvel[dadr["output_y"]]])
         th_w = float(qpos[qadr["output"]]) - self.ratio * theta_c
@@ -313,6 +344,7 @@ def run(
     n_slices: int | None = None,
     integrator: str = "implicitfast",
     check: bool = True,
+    contact_model: str = "mesh",
 ) -> xr.Dataset:
     """Run the virtual prototype over ``case`` and return the result dataset (schema of reducer.results).
 
@@ -321,7 +353,9 @@ def run(
     committed calibration of the design, :func:`mbsim.calibrate.contact_for`). ``prune``: collision-check
     only the tooth pairs inside their angular windows through explicit pair slots (:mod:`mbsim.pruning`);
     False checks all pairs (broad phase over every tooth piece). ``check=False`` skips the timestep check
-    (convergence studies only).
+    (convergence studies only). ``contact_model``: "mesh" (MuJoCo collides the tooth prisms, the reference)
+    or "planar" (the same pieces and candidate pairs collided in the plane by :mod:`mbsim.planar`, faster;
+    always pruned).
     """
     from mbsim import calibrate, pruning
 
@@ -329,12 +363,16 @@ def run(
         check_timestep(design, timestep)
     if contact is None:
         contact = calibrate.contact_for(design, case)
-    win = pruning.windows(design, case) if prune else None
-    slots = pruning.pair_slots(design, case, win=win) if prune else 0
+    planar = contact_model == "planar"
+    if planar and not prune:
+        raise SolverError("contact_model = 'planar' always collides the pruning windows' candidate pairs; "
+                          "prune=False (every pair) exists for the mesh contact only")
+    win = pruning.windows(design, case) if prune and not planar else None
+    slots = pruning.pair_slots(design, case, win=win) if win is not None else 0
     options = BuildOptions(timestep_s=timestep, contact=contact, n_slices=n_slices, integrator=integrator,
-                           pair_slots=slots)
+                           pair_slots=slots, contact_model=contact_model)
     proto = Prototype(design, case, options=options)
-    if prune:
+    if win is not None:
         proto.filter = pruning.PairFilter(proto.model, design, case, win=win)
     every = max(1, int(round(record_interval / timestep)))
     n_steps = int(round(case.duration_s / timestep))
@@ -350,7 +388,7 @@ def run(
     if proto.filter is not None:
         mujoco.mj_kinematics(proto.model, proto.data)
         proto.filter.apply(proto.data)  # the pair slots hold the touching pairs before the first record
-    mujoco.mj_forward(proto.model, proto.data)
+    proto.forward()
     records.append(proto.measure())
     ratio = speed_ratio(design)
     slip = SLIP_FRACTION * GearGeometry(design.output_gear).base_pitch
@@ -381,6 +419,7 @@ def run(
         "contact_damping_N_s_per_m": contact.damping_N_s_per_m,
         "contact_impedance": contact.impedance,
         "pruned": int(prune),
+        "contact_model": contact_model,
         "n_geom": proto.model.ngeom,
         "mbsim_steady_start_s": steady_start(case),
         "mbsim_z2": design.plate_gear.teeth,

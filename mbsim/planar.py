@@ -1,0 +1,363 @@
+"""Planar tooth contact: the model's convex tooth pieces collided in the plane by a compiled kernel.
+
+The mesh contact of :mod:`mbsim.builder` (``contact_model="mesh"``, the reference) lets MuJoCo collide the
+tooth prisms: GJK + EPA on 3-D convex hulls, about 2 us per contact and 0.6 us per separated candidate,
+85% of a step (docs/mbsim-model.md, "Speed"). The prisms are extrusions of 2-D convex polygons, all plates
+and the output move in the plane, and a prism's axial width (0.5 module) is three orders of magnitude
+above any penetration, so MuJoCo's 3-D penetration of two such prisms is the 2-D penetration of their
+polygons. ``contact_model="planar"`` computes exactly that, with the same polygons (the hulls MuJoCo
+collides), for the same candidate pairs (the pair windows of :mod:`mbsim.pruning`), and applies the contact
+law the mesh contact is calibrated to (``f = K depth - C dv_n``, ``f >= 0``, per contact; direct solref with
+impedance 0.01 makes MuJoCo's contact that spring-damper at rest, docs/mbsim-model.md "Contact law") as an
+applied force (``xfrc_applied``) on the output and the plate. The model then has no collision geoms for the
+teeth; the full-width visual gears stay.
+
+Per candidate pair (output tooth ``j`` of layer ``i``, plate ``i``'s tooth ``k`` piece ``s``), the kernel
+runs the separating-axis test over the edge normals of both polygons (exact penetration depth for convex
+polygons; it stops at the first separating axis). The deepest axis gives the normal ``n`` (from the output
+piece to the plate piece) and the deepest vertex ``v`` of the other polygon; the contact point is the middle
+of ``v`` and its projection on the axis's edge (the midpoint of the two witness points, as MuJoCo's
+``contact.pos``). The normal speed ``dv_n = n . (v_plate(P) - v_output(P))`` uses the bodies' spatial
+velocities (``cvel``, about ``subtree_com`` of the root, world orientation).
+
+Differences from the mesh contact, by construction: MuJoCo's soft constraint with impedance ``d`` adds the
+fraction ``d/(1-d)`` (1%) of a rigid constraint to the spring (the "fictitious mass" of modeling.rst); here
+the contact is the pure spring-damper. The force is explicit (evaluated at the step's start state, as
+MuJoCo's constraint forces are); tests/mbsim/test_planar.py compares depths, forces and a run with the mesh
+contact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numba
+import numpy as np
+
+from mbsim import builder, teeth
+from reducer.errors import SolverError
+from reducer.kinematics import plate_tooth_turn
+
+
+def _rotate(points: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return points @ np.array([[c, s], [-s, c]])
+
+
+def _edge_normals(poly: np.ndarray) -> np.ndarray:
+    """Outward unit normals (n, 2) of the edges ``poly[e] -> poly[e + 1]`` of a counter-clockwise polygon."""
+    d = np.roll(poly, -1, axis=-2) - poly
+    nrm = np.stack([d[..., 1], -d[..., 0]], axis=-1)
+    return nrm / np.linalg.norm(nrm, axis=-1, keepdims=True)
+
+
+def _area_centroid(poly: np.ndarray) -> np.ndarray:
+    x, y = poly[:, 0], poly[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = cross.sum() / 2
+    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6 * area)
+
+
+@numba.njit(cache=True)
+def _penetration(av, an, na, bv, bn, nb):
+    """Separating-axis test of two convex CCW polygons A (av (na, 2), outward unit normals an) and B.
+
+    Returns ``(depth, nx, ny, px, py)``: depth > 0 when they overlap (0 and the rest undefined otherwise),
+    the unit normal from A to B and the contact point (middle of the witness points). B's axes are tried
+    first: a plate piece has few edges and most separated candidates part along its flank chords."""
+    best = -1e300
+    bx = by = 0.0
+    wx = wy = 0.0
+    for e in range(nb):
+        nx, ny = bn[e, 0], bn[e, 1]
+        ox, oy = bv[e, 0], bv[e, 1]
+        smin = 1e300
+        kmin = 0
+        for k in range(na):
+            s = nx * (av[k, 0] - ox) + ny * (av[k, 1] - oy)
+            if s < smin:
+                smin = s
+                kmin = k
+        if smin >= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0
+        if smin > best:
+            best = smin
+            bx, by = -nx, -ny  # normal A -> B: minus B's outward normal
+            wx, wy = av[kmin, 0] - 0.5 * smin * nx, av[kmin, 1] - 0.5 * smin * ny
+    for e in range(na):
+        nx, ny = an[e, 0], an[e, 1]
+        ox, oy = av[e, 0], av[e, 1]
+        smin = 1e300
+        kmin = 0
+        for k in range(nb):
+            s = nx * (bv[k, 0] - ox) + ny * (bv[k, 1] - oy)
+            if s < smin:
+                smin = s
+                kmin = k
+        if smin >= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0
+        if smin > best:
+            best = smin
+            bx, by = nx, ny  # normal A -> B: A's outward normal
+            wx, wy = bv[kmin, 0] - 0.5 * smin * nx, bv[kmin, 1] - 0.5 * smin * ny
+    return -best, bx, by, wx, wy
+
+
+@numba.njit(cache=True)
+def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
+                    out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
+                    stiffness, damping, xfrc, stats, contacts):
+    """Contact forces of the candidate pairs ``cand[:ncand]`` (rows: plate i, tooth k, piece s, output tooth j).
+
+    The plate piece is moved into the output body's frame (where the output polygons are tabulated), the
+    result back to the world. Writes ``xfrc`` rows of the output and plate bodies (force and torque about
+    each body's centre of mass, world frame), ``stats`` (n, 5) per plate (normal force sum, force on the
+    output x/y, its torque about the output axis, contacts with force) and ``contacts`` (ncand, 6): depth,
+    normal x/y, point x/y (world), force (0 when apart). Returns the number of overlapping pairs."""
+    n = plate_body.shape[0]
+    nvp = pl_v.shape[3]
+    bv = np.empty((nvp, 2))
+    bn = np.empty((nvp, 2))
+    ob = out_body
+    for q in range(6):
+        xfrc[ob, q] = 0.0
+    for i in range(n):
+        for q in range(6):
+            xfrc[plate_body[i], q] = 0.0
+        for q in range(5):
+            stats[i, q] = 0.0
+    oc, os_ = xmat[ob, 0], xmat[ob, 3]
+    ox, oy = xpos[ob, 0], xpos[ob, 1]
+    ro = rootid[ob]
+    touching = 0
+    for c in range(ncand):
+        i, k, s, j = cand[c, 0], cand[c, 1], cand[c, 2], cand[c, 3]
+        for q in range(6):
+            contacts[c, q] = 0.0
+        pb = plate_body[i]
+        pc, ps = xmat[pb, 0], xmat[pb, 3]
+        # plate frame -> output frame: rotation (rc, rs), translation (tx, ty)
+        rc, rs = pc * oc + ps * os_, ps * oc - pc * os_
+        dx, dy = xpos[pb, 0] - ox, xpos[pb, 1] - oy
+        tx, ty = oc * dx + os_ * dy, -os_ * dx + oc * dy
+        cx = tx + rc * pl_c[i, k, s, 0] - rs * pl_c[i, k, s, 1]
+        cy = ty + rs * pl_c[i, k, s, 0] + rc * pl_c[i, k, s, 1]
+        rr = out_r + pl_r[s]
+        if (out_c[j, 0] - cx) ** 2 + (out_c[j, 1] - cy) ** 2 >= rr * rr:
+            continue
+        nb = pl_nv[s]
+        for e in range(nb):
+            vx, vy = pl_v[i, k, s, e, 0], pl_v[i, k, s, e, 1]
+            bv[e, 0] = tx + rc * vx - rs * vy
+            bv[e, 1] = ty + rs * vx + rc * vy
+            vx, vy = pl_n[i, k, s, e, 0], pl_n[i, k, s, e, 1]
+            bn[e, 0] = rc * vx - rs * vy
+            bn[e, 1] = rs * vx + rc * vy
+        depth, mx, my, lx, ly = _penetration(out_v[j], out_n[j], out_v.shape[1], bv, bn, nb)
+        if depth <= 0.0:
+            continue
+        touching += 1
+        nx, ny = oc * mx - os_ * my, os_ * mx + oc * my  # back to the world
+        qx, qy = ox + oc * lx - os_ * ly, oy + os_ * lx + oc * ly
+        # normal speed of the plate's point relative to the output's point at the contact
+        rp = rootid[pb]
+        wz, vxp, vyp = cvel[pb, 2], cvel[pb, 3], cvel[pb, 4]
+        upx = vxp - wz * (qy - subtree_com[rp, 1])
+        upy = vyp + wz * (qx - subtree_com[rp, 0])
+        wz, vxo, vyo = cvel[ob, 2], cvel[ob, 3], cvel[ob, 4]
+        uox = vxo - wz * (qy - subtree_com[ro, 1])
+        uoy = vyo + wz * (qx - subtree_com[ro, 0])
+        dvn = nx * (upx - uox) + ny * (upy - uoy)
+        f = stiffness * depth - damping * dvn
+        contacts[c, 0] = depth
+        contacts[c, 1] = nx
+        contacts[c, 2] = ny
+        contacts[c, 3] = qx
+        contacts[c, 4] = qy
+        if f <= 0.0:
+            continue
+        contacts[c, 5] = f
+        fx, fy = f * nx, f * ny  # on the plate; minus on the output
+        qz = xpos[pb, 2]
+        rx, ry, rz = qx - xipos[pb, 0], qy - xipos[pb, 1], qz - xipos[pb, 2]
+        xfrc[pb, 0] += fx
+        xfrc[pb, 1] += fy
+        xfrc[pb, 3] += -rz * fy
+        xfrc[pb, 4] += rz * fx
+        xfrc[pb, 5] += rx * fy - ry * fx
+        rx, ry, rz = qx - xipos[ob, 0], qy - xipos[ob, 1], qz - xipos[ob, 2]
+        xfrc[ob, 0] -= fx
+        xfrc[ob, 1] -= fy
+        xfrc[ob, 3] += rz * fy
+        xfrc[ob, 4] -= rz * fx
+        xfrc[ob, 5] -= rx * fy - ry * fx
+        stats[i, 0] += f
+        stats[i, 1] -= fx
+        stats[i, 2] -= fy
+        stats[i, 3] -= (qx - ox) * fy - (qy - oy) * fx
+        stats[i, 4] += 1.0
+    return touching
+
+
+@numba.njit(cache=True)
+def _select(theta_c, theta_w, xpos, xmat, plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv,
+            cand):
+    """Candidate pairs into ``cand`` (rows: plate i, tooth k, piece s, output tooth j); returns their number.
+
+    A plate piece is a candidate of pair window p (its kind ``pair_kind[p]``, output tooth offset
+    ``pair_dj[p]``) while the polar angle of its centroid about the output axis, less the plate's mesh-zone
+    direction ``theta_c + phase[i]``, lies in one of the window's intervals ``pair_iv[p, :pair_niv[p]]``."""
+    two_pi = 2.0 * math.pi
+    m = 0
+    for i in range(plate_body.shape[0]):
+        b = plate_body[i]
+        c, s = xmat[b, 0], xmat[b, 3]
+        for k in range(pl_c.shape[1]):
+            for q in range(pl_c.shape[2]):
+                x = xpos[b, 0] + c * pl_c[i, k, q, 0] - s * pl_c[i, k, q, 1]
+                y = xpos[b, 1] + s * pl_c[i, k, q, 0] + c * pl_c[i, k, q, 1]
+                a = math.atan2(y, x)
+                rel = (a - theta_c - phase[i] + math.pi) % two_pi - math.pi
+                j0 = int(np.rint((a - theta_w) * (z1 / two_pi)))
+                for p in range(pair_kind.shape[0]):
+                    if pair_kind[p] != q:
+                        continue
+                    for r in range(pair_niv[p]):
+                        if pair_iv[p, r, 0] <= rel <= pair_iv[p, r, 1]:
+                            if m >= cand.shape[0]:
+                                return -1
+                            cand[m, 0] = i
+                            cand[m, 1] = k
+                            cand[m, 2] = q
+                            cand[m, 3] = (j0 + pair_dj[p]) % z1
+                            m += 1
+                            break
+    return m
+
+
+class PlanarContact:
+    """The tooth contact of one compiled model (built with ``BuildOptions(contact_model="planar")``).
+
+    ``select(data)`` refills the candidate pairs from the pruning pair windows (every ``update_steps``
+    steps, as :class:`mbsim.pruning.PairFilter`); ``apply(data)`` computes the forces at the current
+    kinematics (after ``mj_step1`` or ``mj_forward``) into ``data.xfrc_applied`` and ``stats``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, design, case, *, contact: builder.ContactParams,
+                 n_slices: int | None = None, flank_points: int | None = None,
+                 offset_m: float = builder.CONTACT_OFFSET_M, update_steps: int | None = None, win=None):
+        from mbsim import pruning
+
+        if offset_m != 0.0:
+            raise SolverError(f"planar contact: contact_offset_m = {offset_m:g} m; the planar kernel supports "
+                              "only 0 (unshrunk pieces, no margin)")
+        if contact.friction > 0:
+            raise SolverError(f"planar contact: friction coefficient {contact.friction:g}; the planar kernel is "
+                              "frictionless (use contact_model='mesh' for friction)")
+        self.model = model
+        self.n = n = design.layout.n_plates
+        self.z1 = z1 = design.output_gear.teeth
+        z2 = design.plate_gear.teeth
+        lb = design.layout.bearing_offset_m
+        pieces = teeth.gear_pieces(design, n_slices=n_slices, flank_points=flank_points)
+        if len(pieces.output) != 1:
+            raise SolverError("planar contact: one convex piece per output tooth expected")
+        out = teeth.hull_polygon(pieces.output[0].polygon)
+        self.out_v = np.stack([_rotate(out, 2 * math.pi * j / z1) for j in range(z1)])
+        self.out_n = _edge_normals(self.out_v)
+        self.out_c = np.stack([_area_centroid(p) for p in self.out_v])
+        self.out_r = float(np.max(np.linalg.norm(out - _area_centroid(out), axis=1)))
+        hulls = [teeth.hull_polygon(p.polygon) for p in pieces.plate]
+        self.kinds = [p.name for p in pieces.plate]
+        ns, nv = len(hulls), max(len(h) for h in hulls)
+        self.pl_nv = np.array([len(h) for h in hulls], dtype=np.int64)
+        self.pl_v = np.zeros((n, z2, ns, nv, 2))
+        self.pl_n = np.zeros((n, z2, ns, nv, 2))
+        self.pl_c = np.zeros((n, z2, ns, 2))
+        self.pl_r = np.array([np.max(np.linalg.norm(h - _area_centroid(h), axis=1)) for h in hulls])
+        for i in range(n):
+            gamma = plate_tooth_turn(design, i)
+            for k in range(z2):
+                for s, h in enumerate(hulls):
+                    v = _rotate(h, gamma + 2 * math.pi * k / z2) + np.array([-lb, 0.0])
+                    self.pl_v[i, k, s, : len(h)] = v
+                    self.pl_n[i, k, s, : len(h)] = _edge_normals(v)
+                    self.pl_c[i, k, s] = _area_centroid(v)
+        self.stiffness = float(contact.stiffness_N_per_m)
+        self.damping = float(contact.damping_N_s_per_m)
+        self.out_body = int(model.body("output").id)
+        self.plate_body = np.array([model.body(f"n{i + 1}").id for i in range(n)], dtype=np.int64)
+        self.rootid = np.asarray(model.body_rootid, dtype=np.int64)
+        self.jc = int(model.joint("input_crank").qposadr[0])
+        self.jw = int(model.joint("output").qposadr[0])
+        win = win or pruning.windows(design, case, pieces=pieces)
+        steps = pruning.UPDATE_STEPS if update_steps is None else update_steps
+        self.update_steps = max(1, steps)
+        drift = case.input_speed_rad_per_s * self.update_steps * model.opt.timestep
+        pairs = [(self.kinds.index(kind), dj, [(lo - drift, hi + drift) for lo, hi in ivs])
+                 for (kind, dj), ivs in sorted(win.pairs.items())]
+        self.pair_kind = np.array([p[0] for p in pairs], dtype=np.int64)
+        self.pair_dj = np.array([p[1] for p in pairs], dtype=np.int64)
+        self.pair_niv = np.array([len(p[2]) for p in pairs], dtype=np.int64)
+        self.pair_iv = np.zeros((len(pairs), max(self.pair_niv, default=1), 2))
+        for q, (_, _, ivs) in enumerate(pairs):
+            self.pair_iv[q, : len(ivs)] = ivs
+        self.capacity = n * z2 * len(pairs)  # every piece in every window: the most there can be
+        self.g_max = win.g_max
+        self.phase = np.array([2 * math.pi * i / n + math.pi for i in range(n)])
+        self.cand = np.zeros((0, 4), dtype=np.int64)
+        self.ncand = 0
+        self.stats = np.zeros((n, 5))
+        self.contacts = np.zeros((0, 6))
+        self.touching = 0
+        self._count = 0
+
+    # --- candidates --------------------------------------------------------------------------------------
+    def select(self, data: mujoco.MjData) -> None:
+        """Candidate pairs at the current kinematics: plate pieces whose relative angle lies in a pair window."""
+        if len(self.cand) < self.capacity:
+            self.cand = np.zeros((self.capacity, 4), dtype=np.int64)
+            self.contacts = np.zeros((self.capacity, 6))
+        self.ncand = _select(float(data.qpos[self.jc]), float(data.qpos[self.jw]), data.xpos, data.xmat,
+                             self.plate_body, self.pl_c, self.phase, self.z1, self.pair_kind, self.pair_dj,
+                             self.pair_iv, self.pair_niv, self.cand)
+
+    def update(self, data: mujoco.MjData) -> None:
+        """Refill the candidates every ``update_steps`` calls (and at the first)."""
+        if self._count % self.update_steps == 0:
+            self.select(data)
+        self._count += 1
+
+    # --- forces ------------------------------------------------------------------------------------------
+    def apply(self, data: mujoco.MjData) -> None:
+        self.touching = _contact_forces(
+            self.cand, self.ncand, self.out_v, self.out_n, self.out_c, self.out_r, self.pl_v, self.pl_n,
+            self.pl_nv, self.pl_c, self.pl_r, self.out_body, self.plate_body, data.xpos, data.xmat, data.xipos,
+            data.cvel, data.subtree_com, self.rootid, self.stiffness, self.damping, data.xfrc_applied,
+            self.stats, self.contacts)
+
+    def step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
+        """``nstep`` MuJoCo steps with the contact forces of each step's start state."""
+        for _ in range(nstep):
+            mujoco.mj_step1(model, data)
+            self.update(data)
+            self.apply(data)
+            mujoco.mj_step2(model, data)
+
+    def forward(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """``mj_forward`` with the contact forces of the current state (for measures outside a step)."""
+        mujoco.mj_forward(model, data)
+        if self._count == 0:
+            self.select(data)
+        self.apply(data)
+        mujoco.mj_forward(model, data)
+
+    def active(self) -> np.ndarray:
+        """The current contacts with force (rows of ``contacts``: depth, nx, ny, px, py, force)."""
+        c = self.contacts[: self.ncand]
+        return c[c[:, 5] > 0]
+
+
+__all__ = ["PlanarContact"]
