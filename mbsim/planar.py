@@ -29,7 +29,9 @@ contact.
 
 from __future__ import annotations
 
+import ctypes
 import math
+from pathlib import Path
 
 import mujoco
 import numba
@@ -237,6 +239,54 @@ def _select(theta_c, theta_w, xpos, xmat, plate_body, pl_c, phase, z1, pair_kind
     return m
 
 
+def _load_steps():
+    """``mj_step1`` and ``mj_step2`` of the MuJoCo library the bindings loaded, callable from numba (ctypes;
+    the pointers passed as integers, as the C ABI passes them). None when the library is not found."""
+    path = Path(mujoco.__file__).parent / f"libmujoco.so.{mujoco.__version__}"
+    if not path.exists():
+        return None
+    lib = ctypes.CDLL(str(path))  # the loaded library (dlopen returns the same handle)
+    fns = []
+    for name in ("mj_step1", "mj_step2"):
+        f = getattr(lib, name)
+        f.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+        f.restype = None
+        fns.append(f)
+    step1, step2 = fns
+
+    @numba.njit(cache=False)
+    def steps(nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com, xfrc,
+              plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c,
+              out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts):
+        touching = 0
+        for _ in range(nstep):
+            step1(mp, dp)
+            if count % update_steps == 0:
+                ncand = _select(qpos[jc], qpos[jw], xpos, xmat, plate_body, pl_c, phase, z1, pair_kind, pair_dj,
+                                pair_iv, pair_niv, cand)
+                if ncand < 0:
+                    return count, ncand, touching
+            count += 1
+            touching = _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
+                                       out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
+                                       stiffness, damping, xfrc, stats, contacts)
+            step2(mp, dp)
+        return count, ncand, touching
+
+    return steps
+
+
+_STEPS = None
+
+
+def compiled_steps():
+    """The numba stepping loop (built once per process; None without the MuJoCo library file)."""
+    global _STEPS
+    if _STEPS is None:
+        _STEPS = _load_steps() or False
+    return _STEPS or None
+
+
 class PlanarContact:
     """The tooth contact of one compiled model (built with ``BuildOptions(contact_model="planar")``).
 
@@ -313,6 +363,7 @@ class PlanarContact:
         self.contacts = np.zeros((0, 6))
         self.touching = 0
         self._count = 0
+        self.use_compiled = True  # False: the same steps from Python (tests compare the two)
 
     # --- candidates --------------------------------------------------------------------------------------
     def select(self, data: mujoco.MjData) -> None:
@@ -339,12 +390,29 @@ class PlanarContact:
             self.stats, self.contacts)
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
-        """``nstep`` MuJoCo steps with the contact forces of each step's start state."""
-        for _ in range(nstep):
-            mujoco.mj_step1(model, data)
-            self.update(data)
-            self.apply(data)
-            mujoco.mj_step2(model, data)
+        """``nstep`` MuJoCo steps with the contact forces of each step's start state: ``mj_step1``, candidates,
+        forces, ``mj_step2``; in one compiled loop (:func:`compiled_steps`) unless ``use_compiled`` is False."""
+        fn = compiled_steps() if self.use_compiled else None
+        if fn is None:
+            for _ in range(nstep):
+                mujoco.mj_step1(model, data)
+                self.update(data)
+                self.apply(data)
+                mujoco.mj_step2(model, data)
+            return
+        if len(self.cand) < self.capacity:
+            self.cand = np.zeros((self.capacity, 4), dtype=np.int64)
+            self.contacts = np.zeros((self.capacity, 6))
+        d = data
+        self._count, ncand, self.touching = fn(
+            nstep, model._address, d._address, self._count, self.update_steps, d.qpos, self.jc, self.jw, d.xpos,
+            d.xmat, d.xipos, d.cvel, d.subtree_com, d.xfrc_applied, self.plate_body, self.pl_c, self.phase, self.z1,
+            self.pair_kind, self.pair_dj, self.pair_iv, self.pair_niv, self.cand, self.ncand, self.out_v, self.out_n,
+            self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid,
+            self.stiffness, self.damping, self.stats, self.contacts)
+        if ncand < 0:
+            raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
+        self.ncand = ncand
 
     def forward(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """``mj_forward`` with the contact forces of the current state (for measures outside a step)."""

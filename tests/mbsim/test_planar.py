@@ -1,0 +1,150 @@
+"""The planar contact (mbsim.planar) is MuJoCo's mesh contact of the same pieces, computed in the plane.
+
+Checked against the mesh contact (the reference): the same contacts with the same depths, normals and points
+and normal speeds in a loaded state; the same static mesh stiffness; the same forces over a short run. And
+the kernel's own parts: the compiled stepping loop equals the Python one bit for bit, bad options are refused.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import mujoco
+import numpy as np
+import pytest
+
+from mbsim import builder, calibrate
+from mbsim.builder import BuildOptions
+from mbsim.run import Prototype, steady_summary
+from mbsim.run import run as vp_run
+from reducer.errors import DesignError, SolverError
+from tests.mbsim.conftest import short_case, short_run
+
+LOADED_STEPS = 2500  # 25 ms: past the short case's 20 ms ramp, full load
+
+
+def _pair_of(model, g1: int, g2: int) -> tuple[int, int, int, int]:
+    """(plate i, plate tooth k, piece index s, output tooth j) of a MuJoCo tooth contact's two geoms."""
+    names = [model.geom(g).name for g in (g1, g2)]
+    out = next(n for n in names if n.startswith("output_tooth"))
+    plate = next(n for n in names if not n.startswith("output_tooth"))
+    j, i = map(int, re.fullmatch(r"output_tooth(\d+)_n(\d+)", out).groups())
+    ip, k, s = re.fullmatch(r"n(\d+)_tooth(\d+)_slice(\d+)", plate).groups()
+    assert int(ip) == i
+    return i - 1, int(k), int(s), j
+
+
+def _loaded_pair(design):
+    """A full mesh model at full load and a planar model put in the same state (forward computed)."""
+    case = short_case(design, duration=0.03)
+    contact = calibrate.contact_for(design, case)
+    mesh = Prototype(design, case, options=BuildOptions(contact=contact))
+    mesh.step(LOADED_STEPS)
+    mujoco.mj_forward(mesh.model, mesh.data)
+    flat = Prototype(design, case, options=BuildOptions(contact=contact, contact_model="planar"))
+    for name in ("qpos", "qvel", "act", "ctrl"):
+        getattr(flat.data, name)[:] = getattr(mesh.data, name)
+    flat.data.time = mesh.data.time
+    flat.forward()
+    return mesh, flat
+
+
+def test_planar_contacts_are_mujocos_contacts(any_design):
+    """Same touching pairs; depth within 1e-8 m (MuJoCo stores mesh vertices in single precision: 1e-9 m
+    here), normal within 1e-5 rad, contact point within 0.1 um; the damper's normal speed (from the bodies'
+    spatial velocities ``cvel``) equal to MuJoCo's contact velocity ``efc_vel`` (J qvel) within 1e-4."""
+    mesh, flat = _loaded_pair(any_design)
+    d = mesh.data
+    ref = {}
+    for c in range(d.ncon):
+        key = _pair_of(mesh.model, d.contact.geom1[c], d.contact.geom2[c])
+        normal = np.array(d.contact.frame[c, :2])
+        if mesh.model.geom(d.contact.geom1[c]).name.startswith("n"):
+            normal = -normal  # MuJoCo's normal points from geom1 to geom2; ours from the output to the plate
+        ref[key] = (-d.contact.dist[c], normal, np.array(d.contact.pos[c, :2]), d.efc_vel[d.contact.efc_address[c]])
+    pc = flat.planar
+    ours = {}
+    for c in range(pc.ncand):
+        if pc.contacts[c, 0] > 0:
+            row = pc.contacts[c]
+            speed = (pc.stiffness * row[0] - row[5]) / pc.damping if row[5] > 0 else math.nan  # f = K depth - C v
+            ours[tuple(int(v) for v in pc.cand[c])] = (row[0], row[1:3], row[3:5], speed)
+    assert len(ref) >= 3 * any_design.layout.n_plates
+    assert set(ours) == set(ref)
+    speeds = []
+    for key, (depth, normal, point, speed) in ref.items():
+        assert ours[key][0] == pytest.approx(depth, abs=1e-8)
+        assert np.arccos(min(1.0, float(ours[key][1] @ normal))) < 1e-5
+        assert np.linalg.norm(ours[key][2] - point) < 1e-7
+        if not math.isnan(ours[key][3]):
+            speeds.append((ours[key][3], speed))
+    ours_v, ref_v = np.array(speeds).T
+    assert np.max(np.abs(ref_v)) > 1e-4  # the teeth move relative to each other in this state
+    np.testing.assert_allclose(ours_v, ref_v, rtol=1e-4, atol=1e-7)
+
+
+def test_planar_forces_are_the_calibrated_spring(design):
+    """Per plate, the mesh force is K x (sum of depths) in a state at rest relative to the teeth (the
+    damper term is K's sum times the damping's share, bounded here by the measured normal speeds)."""
+    _, flat = _loaded_pair(design)
+    pc = flat.planar
+    act = pc.contacts[: pc.ncand]
+    for i in range(design.layout.n_plates):
+        rows = act[(pc.cand[: pc.ncand, 0] == i) & (act[:, 5] > 0)]
+        spring = pc.stiffness * rows[:, 0].sum()
+        assert pc.stats[i, 0] == pytest.approx(rows[:, 5].sum(), rel=1e-12)
+        assert pc.stats[i, 0] == pytest.approx(spring, rel=0.05)  # the damper's share at this instant
+
+
+def test_compiled_loop_equals_the_python_loop(design):
+    case = short_case(design, duration=0.01)
+    contact = calibrate.contact_for(design, case)
+    states = []
+    for compiled in (True, False):
+        proto = Prototype(design, case, options=BuildOptions(contact=contact, contact_model="planar"))
+        proto.planar.use_compiled = compiled
+        for _ in range(20):
+            proto.advance(25)
+        states.append((proto.data.qpos.copy(), proto.data.qvel.copy(), proto.planar.stats.copy()))
+    for a, b in zip(*states, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_planar_static_mesh_stiffness_is_the_mesh_contacts(design):
+    """The calibration's static run with either contact: the same secant stiffness within 0.1%."""
+    case = builder.model_case(design)
+    contact = calibrate.contact_for(design, case)
+    theta = 0.3 * 2 * math.pi / design.plate_gear.teeth
+    k_mesh = calibrate.static_run(design, case, contact, theta_c=theta).stiffness
+    k_flat = calibrate.static_run(design, case, contact, theta_c=theta,
+                                  options=BuildOptions(contact_model="planar")).stiffness
+    np.testing.assert_allclose(k_flat, k_mesh, rtol=1e-3)
+
+
+def test_planar_run_gives_the_mesh_forces(any_design, short_runs):
+    """Steady window of the short case: per plate mean mesh force within 2e-5, RMS of its varying part and
+    mean active contacts within 2e-3, mean output speed within 1e-5 (measured 2026-12-14: 1.7e-6, 1.4e-4,
+    1.4e-4, 3.5e-6; the differences: the mesh contact's soft constraint adds 1% of a rigid constraint to the
+    spring, modeling.rst, and the solver's tolerance; the planar contact is the spring alone)."""
+    mesh = steady_summary(short_run(any_design, short_runs))
+    ds = vp_run(any_design, short_case(any_design), case_name="short", contact_model="planar")
+    assert ds.attrs["contact_model"] == "planar"
+    flat = steady_summary(ds)
+    np.testing.assert_allclose(flat["mesh_force_mean_N"], mesh["mesh_force_mean_N"], rtol=2e-5)
+    np.testing.assert_allclose(flat["mesh_force_rms_N"], mesh["mesh_force_rms_N"], rtol=2e-3)
+    np.testing.assert_allclose(flat["active_contacts_mean"], mesh["active_contacts_mean"], rtol=2e-3)
+    assert flat["mean_output_speed_rpm"] == pytest.approx(mesh["mean_output_speed_rpm"], rel=1e-5)
+
+
+def test_bad_options_are_refused(design):
+    case = short_case(design, duration=0.01)
+    with pytest.raises(DesignError, match="contact_model"):
+        BuildOptions(contact_model="analytic")
+    with pytest.raises(SolverError, match="prune"):
+        vp_run(design, case, case_name="x", contact_model="planar", prune=False)
+    friction = builder.ContactParams(**{**calibrate.contact_for(design, case).__dict__, "friction": 0.1})
+    with pytest.raises(SolverError, match="frictionless"):
+        Prototype(design, case, options=BuildOptions(contact=friction, contact_model="planar"))
+    with pytest.raises(SolverError, match="contact_offset_m"):
+        Prototype(design, case, options=BuildOptions(contact_model="planar", contact_offset_m=1e-5))
