@@ -25,6 +25,7 @@ import math
 import sys
 from pathlib import Path
 
+from comparison.cmd_vp import CONTACT_MODELS
 from comparison.common import add_case_options, add_design_option, resolve_case
 
 log = logging.getLogger(__name__)
@@ -56,6 +57,8 @@ def register(subparsers) -> None:
                    "cranks driven); the other one is run too and shown as lumped_<other>, judging nothing")
     p.add_argument("--no-show-other-lumped", action="store_true",
                    help="do not run the other lumped variant (no lumped_<other> column)")
+    p.add_argument("--mbsim-contact", choices=CONTACT_MODELS, default=CONTACT_MODELS[0],
+                   help="MuJoCo tooth contact: mesh (the reference; default) or planar (mbsim.planar, faster)")
     p.add_argument("--no-cache", action="store_true", help="recompute even when cached results match")
     p.add_argument("--strict", action="store_true", help="exit 1 when any metric fails its tolerance")
     p.set_defaults(func=run)
@@ -181,7 +184,9 @@ def run(args: argparse.Namespace) -> int:
     cache_dir = None if args.no_cache else out / "cache"
     judged_crank = args.lumped_support_crank
     other_crank = next(v for v in SUPPORT_CRANKS if v != judged_crank)
-    runs = [(name, name, lumped_options(judged_crank) if name == "lumped" else {}) for name in names]
+    # the mesh contact keeps its options empty, so its cached results and keys stay those of before the option
+    mbsim_options = {} if args.mbsim_contact == "mesh" else {"contact_model": args.mbsim_contact}
+    runs = [(name, name, lumped_options(judged_crank) if name == "lumped" else mbsim_options) for name in names]
     if "lumped" in names and not args.no_show_other_lumped:
         runs.append((f"lumped_{other_crank}", "lumped", lumped_options(other_crank)))
     results, shown = {}, {}
@@ -205,6 +210,7 @@ def run(args: argparse.Namespace) -> int:
         "solver_wall_time_s": {k: float(v.attrs.get("wall_time_s", float("nan")))
                                for k, v in {**results, **shown}.items()},
         "short_run": bool(args.duration is None and not args.full),
+        "mbsim_contact": args.mbsim_contact if "mbsim" in names else None,
     }
     html = report.write_report(out, results=results, design=design, case=case, case_name=case_name,
                                statics=statics, comparison=comparison, extra_meta=extra, shown=shown)

@@ -9,6 +9,8 @@ from pathlib import Path
 from comparison.common import add_case_options, add_design_option, print_json, resolve_case
 from reducer.units import rad_per_s_to_rpm
 
+CONTACT_MODELS = ("mesh", "planar")  # as mbsim.builder.CONTACT_MODELS (not imported here: heavy)
+
 # Section 4.4 of the paper (ADAMS, 360 r/min input): ranges quoted without units. The output speed's
 # nominal value is 360/63 = 5.71 r/min = 0.598 rad/s = 34.3 deg/s, so r/min is the likeliest unit of the
 # first range; the acceleration's unit is not stated (deg/s^2 or rad/s^2).
@@ -28,7 +30,12 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, default=Path("out") / "vp", metavar="DIR", help="output directory")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo timestep (default 1e-5 s)")
-    p.add_argument("--no-prune", action="store_true", help="collision-check every tooth pair (slow reference)")
+    p.add_argument("--no-prune", action="store_true", help="collision-check every tooth pair (slow reference; "
+                   "mesh contact only)")
+    p.add_argument("--contact", choices=CONTACT_MODELS, default=CONTACT_MODELS[0],
+                   help="tooth contact: mesh (MuJoCo collides the tooth prisms, the reference; default) or planar "
+                   "(the same pieces collided in the plane by mbsim.planar: the same forces within 2e-3, 3-4x "
+                   "faster)")
     p.add_argument("--no-figures", action="store_true", help="write the result file only")
     p.set_defaults(func=run)
 
@@ -55,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from reducer.results import save_result
 
     design, case_name, case = resolve_case(args)
-    options = {"prune": not args.no_prune}
+    options = {"prune": not args.no_prune, "contact_model": args.contact}
     if args.timestep is not None:
         options["timestep"] = args.timestep
     ds = vp.run(design, case, case_name=case_name, progress=not args.json, **options)

@@ -8,13 +8,17 @@ Prints Markdown tables (pasted into docs/mbsim-convergence.md):
    over the steady window, output speed ratio error, wall time;
 2. the other integrators at 1e-5 s (Euler, RK4, implicit);
 3. multiccd on: static mesh stiffness with the calibrated contact (several contacts per convex pair);
-4. contact impedance d = 0.5 and 0.9 (solref remapped so the static spring is the same): RMS of the force.
+4. contact impedance d = 0.5 and 0.9 (solref remapped so the static spring is the same): RMS of the force;
+5. the output's torsional mode (ring test, :func:`ring`) for both contact models against the timestep, and
+   the output-speed statistics it governs (``--ring`` prints only these).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -44,6 +48,66 @@ def _row(label, st, ref=None):
             f"{st['torque']:.2f} | {st['contacts']:.2f} | {st['wall']:.0f} |")
 
 
+RING_KICK_RAD_PER_S = 0.01  # output speed added at the start of the ring test
+RING_SETTLE_S = 0.03  # static load settling before the kick (crank held, load ramped over the first third)
+RING_RECORD_S = 0.01  # free vibration recorded after the kick
+
+
+def ring(design, *, contact_model: str = "mesh", timestep: float = 1e-5, contact_damping_scale: float = 1.0,
+         joint_damping: bool = True, theta_c: float | None = None) -> dict[str, float]:
+    """The output's torsional mode on the loaded mesh, by a ring test: frequency (Hz) and damping ratio.
+
+    The crank is held at ``theta_c`` (default 0.3 of a mesh cycle), the case's load is applied and settled
+    (with the static runs' extra critical damping of the output rotation, removed before the kick), then the
+    output speed gets :data:`RING_KICK_RAD_PER_S` and its free vibration is recorded for
+    :data:`RING_RECORD_S`: frequency from the mean period between upward zero crossings, damping ratio from the
+    logarithmic decrement of the peaks (first to last). ``joint_damping=False`` zeroes every joint's damping
+    after settling (with ``contact_damping_scale=0``: no damping left, energy must be conserved).
+    """
+    from mbsim import builder, calibrate, pruning
+    from mbsim.run import Prototype
+    from reducer.kinematics import step_ramp
+
+    case = builder.model_case(design)
+    contact = calibrate.contact_for(design, case)
+    contact = replace(contact, damping_N_s_per_m=contact_damping_scale * contact.damping_N_s_per_m)
+    static = case.with_changes(ramp_time_s=RING_SETTLE_S / 3, duration_s=RING_SETTLE_S, gravity_m_per_s2=0.0)
+    proto = Prototype(design, static, options=builder.BuildOptions(contact=contact, contact_model=contact_model,
+                                                                   timestep_s=timestep))
+    m, d = proto.model, proto.data
+    theta = 0.3 * 2 * math.pi / design.plate_gear.teeth if theta_c is None else theta_c
+    builder.set_qpos(m, d, builder.nominal_qpos(design, theta))
+    proto.hold(theta)
+    dof = m.joint("output").dofadr[0]
+    c0 = m.dof_damping[dof]
+    k_rot = design.layout.n_plates * design.mesh.mean_stiffness_N_per_m * proto.rb1**2
+    m.dof_damping[dof] = 2 * math.sqrt(k_rot * design.output_gear.inertia_kg_m2)
+    if proto.planar is None:
+        proto.filter = pruning.SectorFilter(m, design, static)
+    act = proto.idx.act
+    for _ in range(int(round(RING_SETTLE_S / timestep))):
+        d.ctrl[act["input_drive"]] = d.ctrl[act["input_drive_rate"]] = 0.0
+        d.ctrl[act["load"]] = case.load_torque_N_m * step_ramp(d.time, static.ramp_time_s)
+        proto.raw_step()
+    m.dof_damping[dof] = c0
+    if not joint_damping:
+        m.dof_damping[:] = 0.0
+    w0 = d.qvel[dof]
+    d.qvel[dof] += RING_KICK_RAD_PER_S
+    x = np.empty(int(round(RING_RECORD_S / timestep)))
+    for k in range(len(x)):
+        proto.raw_step()
+        x[k] = d.qvel[dof] - w0
+    proto.check_finite()
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    if len(up) < 3:
+        raise SolverError(f"ring test: {len(up)} upward zero crossings in {RING_RECORD_S} s; no oscillation")
+    period = np.diff(up).mean() * timestep
+    peaks = [x[a:b].max() for a, b in zip(up[:-1], up[1:], strict=True)]
+    decrement = math.log(peaks[0] / peaks[-1]) / (len(peaks) - 1)
+    return {"frequency_Hz": 1 / period, "damping_ratio": decrement / (2 * math.pi), "cycles": len(peaks)}
+
+
 HEADER = ("| run | mesh force mean [N] | vs finest | RMS of varying part [N] | vs finest | speed ratio error | "
           "mesh torque [N m] | contacts per plate | wall [s] |\n|---|---|---|---|---|---|---|---|---|")
 
@@ -57,8 +121,12 @@ def main(argv=None) -> int:
     p.add_argument("--design", default=str(DEFAULT_DESIGN))
     p.add_argument("--duration", type=float, default=0.25)
     p.add_argument("--quick", action="store_true", help="skip the finest step and the integrator variants")
+    p.add_argument("--ring", action="store_true", help="only the output's torsional mode and output-speed tables")
     args = p.parse_args(argv)
     design = load_design(args.design)
+    if args.ring:
+        ring_tables(design, duration=args.duration)
+        return 0
     case = builder.model_case(design).with_changes(duration_s=args.duration)
     print(f"design {design.name}, case {builder.model_case(design).description}, duration {args.duration} s, "
           f"ramp {case.ramp_time_s} s; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")
@@ -98,13 +166,42 @@ def main(argv=None) -> int:
               f"{np.mean([r.contacts for r in runs]):.1f} |")
     print("\n## Contact impedance d (solref remapped: the same static spring)\n")
     print(HEADER)
-    from dataclasses import replace
-
     for d in (0.01, 0.5, 0.9):
         c = replace(contact, impedance=d)
         ds = vp.run(design, case, case_name="conv", contact=c)
         print(_row(f"d = {d:g}", _stats(ds, design), ref))
+    ring_tables(design, duration=args.duration)
     return 0
+
+
+RING_STEPS = (1e-5, 5e-6, 2.5e-6)
+
+
+def ring_tables(design, *, duration: float) -> None:
+    """Markdown: the ring test per contact model and timestep; then the planar contact's output-speed
+    statistics of the golden short run against the timestep (the mode sets them)."""
+    from mbsim import builder
+    from mbsim import run as vp
+
+    print("\n## Output torsional mode (ring test, crank held, case load)\n")
+    print("| contact | damping | dt [s] | frequency [Hz] | damping ratio |\n|---|---|---|---|---|")
+    for model in ("mesh", "planar"):
+        for dt in RING_STEPS:
+            r = ring(design, contact_model=model, timestep=dt)
+            print(f"| {model} | design | {dt:g} | {r['frequency_Hz']:.0f} | {r['damping_ratio']:.4f} |")
+        r = ring(design, contact_model=model, timestep=RING_STEPS[0], contact_damping_scale=0.0, joint_damping=False)
+        print(f"| {model} | none | {RING_STEPS[0]:g} | {r['frequency_Hz']:.0f} | {r['damping_ratio']:+.4f} |")
+    case = builder.model_case(design).with_changes(duration_s=duration)
+    print(f"\n## Output speed against the timestep (planar contact, {duration:g} s, steady window)\n")
+    print("| dt [s] | mesh force mean [N] | RMS of varying part [N] | output speed ripple RMS [rad/s] | "
+          "ripple peak-to-peak [rad/s] | output acceleration min..max [rad/s^2] |\n|---|---|---|---|---|---|")
+    for dt in (*RING_STEPS, RING_STEPS[-1] / 2):
+        ds = vp.run(design, case, case_name="conv", timestep=dt, contact_model="planar")
+        s = vp.steady_summary(ds)
+        w = ds.output_speed.values[ds.time.values >= s["steady_start_s"]]
+        a0, a1 = s["output_acceleration_range_rad_per_s2"]
+        print(f"| {dt:g} | {np.mean(s['mesh_force_mean_N']):.2f} | {np.mean(s['mesh_force_rms_N']):.3f} | "
+              f"{np.std(w):.5f} | {np.ptp(w):.5f} | {a0:.0f} .. {a1:.0f} |")
 
 
 if __name__ == "__main__":

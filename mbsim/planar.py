@@ -62,62 +62,73 @@ def _area_centroid(poly: np.ndarray) -> np.ndarray:
     return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6 * area)
 
 
+@numba.njit(cache=True, inline="always")
+def _axis_gap(av, an, na, bv, nb, e):
+    """Smallest signed distance of B's vertices beyond A's edge ``e`` (along its outward normal), and the
+    vertex that attains it."""
+    nx, ny = an[e, 0], an[e, 1]
+    ox, oy = av[e, 0], av[e, 1]
+    smin = 1e300
+    kmin = 0
+    for k in range(nb):
+        s = nx * (bv[k, 0] - ox) + ny * (bv[k, 1] - oy)
+        if s < smin:
+            smin = s
+            kmin = k
+    return smin, kmin
+
+
 @numba.njit(cache=True)
-def _penetration(av, an, na, bv, bn, nb):
+def _penetration(av, an, na, bv, bn, nb, hint):
     """Separating-axis test of two convex CCW polygons A (av (na, 2), outward unit normals an) and B.
 
-    Returns ``(depth, nx, ny, px, py)``: depth > 0 when they overlap (0 and the rest undefined otherwise),
-    the unit normal from A to B and the contact point (middle of the witness points). B's axes are tried
-    first: a plate piece has few edges and most separated candidates part along its flank chords."""
+    Returns ``(depth, nx, ny, px, py, axis)``: depth > 0 when they overlap (then the unit normal from A to B
+    and the contact point, the middle of the witness points); otherwise depth 0 and ``axis`` the separating
+    axis found (B's edges 0..nb-1, A's nb..nb+na-1), which the caller passes back as ``hint`` next step: the
+    axis that parted a pair one step ago nearly always parts it again, so a separated pair costs one axis.
+    Then B's axes (a plate piece has few edges), then A's."""
+    if 0 <= hint < nb:
+        if _axis_gap(bv, bn, nb, av, na, hint)[0] >= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, hint
+    elif nb <= hint < nb + na:
+        if _axis_gap(av, an, na, bv, nb, hint - nb)[0] >= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, hint
     best = -1e300
     bx = by = 0.0
     wx = wy = 0.0
     for e in range(nb):
-        nx, ny = bn[e, 0], bn[e, 1]
-        ox, oy = bv[e, 0], bv[e, 1]
-        smin = 1e300
-        kmin = 0
-        for k in range(na):
-            s = nx * (av[k, 0] - ox) + ny * (av[k, 1] - oy)
-            if s < smin:
-                smin = s
-                kmin = k
+        smin, kmin = _axis_gap(bv, bn, nb, av, na, e)
         if smin >= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, e
         if smin > best:
             best = smin
+            nx, ny = bn[e, 0], bn[e, 1]
             bx, by = -nx, -ny  # normal A -> B: minus B's outward normal
             wx, wy = av[kmin, 0] - 0.5 * smin * nx, av[kmin, 1] - 0.5 * smin * ny
     for e in range(na):
-        nx, ny = an[e, 0], an[e, 1]
-        ox, oy = av[e, 0], av[e, 1]
-        smin = 1e300
-        kmin = 0
-        for k in range(nb):
-            s = nx * (bv[k, 0] - ox) + ny * (bv[k, 1] - oy)
-            if s < smin:
-                smin = s
-                kmin = k
+        smin, kmin = _axis_gap(av, an, na, bv, nb, e)
         if smin >= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, nb + e
         if smin > best:
             best = smin
+            nx, ny = an[e, 0], an[e, 1]
             bx, by = nx, ny  # normal A -> B: A's outward normal
             wx, wy = bv[kmin, 0] - 0.5 * smin * nx, bv[kmin, 1] - 0.5 * smin * ny
-    return -best, bx, by, wx, wy
+    return -best, bx, by, wx, wy, -1
 
 
 @numba.njit(cache=True)
 def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
                     out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
-                    stiffness, damping, xfrc, stats, contacts):
+                    stiffness, damping, xfrc, stats, contacts, hints):
     """Contact forces of the candidate pairs ``cand[:ncand]`` (rows: plate i, tooth k, piece s, output tooth j).
 
     The plate piece is moved into the output body's frame (where the output polygons are tabulated), the
     result back to the world. Writes ``xfrc`` rows of the output and plate bodies (force and torque about
     each body's centre of mass, world frame), ``stats`` (n, 5) per plate (normal force sum, force on the
     output x/y, its torque about the output axis, contacts with force) and ``contacts`` (ncand, 6): depth,
-    normal x/y, point x/y (world), force (0 when apart). Returns the number of overlapping pairs."""
+    normal x/y, point x/y (world), force (0 when apart); ``hints`` (ncand,) keeps each pair's last separating
+    axis (:func:`_penetration`; any value is correct, -1 none). Returns the number of overlapping pairs."""
     n = plate_body.shape[0]
     nvp = pl_v.shape[3]
     bv = np.empty((nvp, 2))
@@ -157,8 +168,9 @@ def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, 
             vx, vy = pl_n[i, k, s, e, 0], pl_n[i, k, s, e, 1]
             bn[e, 0] = rc * vx - rs * vy
             bn[e, 1] = rs * vx + rc * vy
-        depth, mx, my, lx, ly = _penetration(out_v[j], out_n[j], out_v.shape[1], bv, bn, nb)
+        depth, mx, my, lx, ly, axis = _penetration(out_v[j], out_n[j], out_v.shape[1], bv, bn, nb, hints[c])
         if depth <= 0.0:
+            hints[c] = axis
             continue
         touching += 1
         nx, ny = oc * mx - os_ * my, os_ * mx + oc * my  # back to the world
@@ -257,7 +269,7 @@ def _load_steps():
     @numba.njit(cache=False)
     def steps(nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com, xfrc,
               plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c,
-              out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts):
+              out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints):
         touching = 0
         for _ in range(nstep):
             step1(mp, dp)
@@ -266,10 +278,11 @@ def _load_steps():
                                 pair_iv, pair_niv, cand)
                 if ncand < 0:
                     return count, ncand, touching
+                hints[:ncand] = -1
             count += 1
             touching = _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
                                        out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
-                                       stiffness, damping, xfrc, stats, contacts)
+                                       stiffness, damping, xfrc, stats, contacts, hints)
             step2(mp, dp)
         return count, ncand, touching
 
@@ -361,6 +374,7 @@ class PlanarContact:
         self.ncand = 0
         self.stats = np.zeros((n, 5))
         self.contacts = np.zeros((0, 6))
+        self.hints = np.zeros(0, dtype=np.int64)
         self.touching = 0
         self._count = 0
         self.use_compiled = True  # False: the same steps from Python (tests compare the two)
@@ -368,12 +382,17 @@ class PlanarContact:
     # --- candidates --------------------------------------------------------------------------------------
     def select(self, data: mujoco.MjData) -> None:
         """Candidate pairs at the current kinematics: plate pieces whose relative angle lies in a pair window."""
-        if len(self.cand) < self.capacity:
-            self.cand = np.zeros((self.capacity, 4), dtype=np.int64)
-            self.contacts = np.zeros((self.capacity, 6))
+        self._allocate()
         self.ncand = _select(float(data.qpos[self.jc]), float(data.qpos[self.jw]), data.xpos, data.xmat,
                              self.plate_body, self.pl_c, self.phase, self.z1, self.pair_kind, self.pair_dj,
                              self.pair_iv, self.pair_niv, self.cand)
+        self.hints[: max(self.ncand, 0)] = -1
+
+    def _allocate(self) -> None:
+        if len(self.cand) < self.capacity:
+            self.cand = np.zeros((self.capacity, 4), dtype=np.int64)
+            self.contacts = np.zeros((self.capacity, 6))
+            self.hints = np.full(self.capacity, -1, dtype=np.int64)
 
     def update(self, data: mujoco.MjData) -> None:
         """Refill the candidates every ``update_steps`` calls (and at the first)."""
@@ -387,7 +406,7 @@ class PlanarContact:
             self.cand, self.ncand, self.out_v, self.out_n, self.out_c, self.out_r, self.pl_v, self.pl_n,
             self.pl_nv, self.pl_c, self.pl_r, self.out_body, self.plate_body, data.xpos, data.xmat, data.xipos,
             data.cvel, data.subtree_com, self.rootid, self.stiffness, self.damping, data.xfrc_applied,
-            self.stats, self.contacts)
+            self.stats, self.contacts, self.hints)
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
         """``nstep`` MuJoCo steps with the contact forces of each step's start state: ``mj_step1``, candidates,
@@ -400,16 +419,14 @@ class PlanarContact:
                 self.apply(data)
                 mujoco.mj_step2(model, data)
             return
-        if len(self.cand) < self.capacity:
-            self.cand = np.zeros((self.capacity, 4), dtype=np.int64)
-            self.contacts = np.zeros((self.capacity, 6))
+        self._allocate()
         d = data
         self._count, ncand, self.touching = fn(
             nstep, model._address, d._address, self._count, self.update_steps, d.qpos, self.jc, self.jw, d.xpos,
             d.xmat, d.xipos, d.cvel, d.subtree_com, d.xfrc_applied, self.plate_body, self.pl_c, self.phase, self.z1,
             self.pair_kind, self.pair_dj, self.pair_iv, self.pair_niv, self.cand, self.ncand, self.out_v, self.out_n,
             self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid,
-            self.stiffness, self.damping, self.stats, self.contacts)
+            self.stiffness, self.damping, self.stats, self.contacts, self.hints)
         if ncand < 0:
             raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
         self.ncand = ncand

@@ -90,7 +90,7 @@ def test_lumped_statistics_reproduce_the_golden_file(golden, lumped_run):
     assert not deviations, "\n".join(map(str, deviations))
 
 
-@pytest.mark.parametrize("solver", [*LUMPED_RUNS, pytest.param("mbsim", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("solver", [*LUMPED_RUNS, pytest.param("mbsim", marks=pytest.mark.slow), "mbsim_planar"])
 def test_every_shipped_design_reproduces_its_golden_files(any_design, solver):
     golden = regress.load_golden(any_design, solver)
     assert golden["design_sha256"] == design_hash(any_design), (

@@ -148,3 +148,16 @@ def test_bad_options_are_refused(design):
         Prototype(design, case, options=BuildOptions(contact=friction, contact_model="planar"))
     with pytest.raises(SolverError, match="contact_offset_m"):
         Prototype(design, case, options=BuildOptions(contact_model="planar", contact_offset_m=1e-5))
+
+
+def test_planar_contact_conserves_energy_without_damping(design):
+    """Ring test of the output's torsional mode with every damper off (contact and joints): the explicit
+    spring under MuJoCo's semi-implicit Euler neither gains nor loses energy, |damping ratio| < 0.005
+    (measured -0.0015 over 30 cycles); with the design's dampers the mode is damped (ratio > 0.01)."""
+    from mbsim.convergence import ring
+
+    free = ring(design, contact_model="planar", contact_damping_scale=0.0, joint_damping=False)
+    assert free["cycles"] >= 20
+    assert abs(free["damping_ratio"]) < 0.005
+    damped = ring(design, contact_model="planar")
+    assert damped["damping_ratio"] > 0.01
