@@ -92,8 +92,9 @@ def main() -> int:
         results.append(r)
         print(f"design {design.name}, contact {model}, {r['ngeom']} geoms, timestep {args.timestep:g} s, "
               f"{r['steps']} steps, pruned: {r['pruned']}{r['filter']}")
+        rest = ("planar kernel, measures and Python" if model == "planar" else "measures, filter and Python")
         print(f"  contacts now: {r['contacts']}; per step: {r['step_us']:.0f} us wall, {r['mj_step_us']:.0f} us in "
-              f"mj_step, collision {r['collision_us']:.0f} us ({r['collision_us'] / r['mj_step_us']:.0%} of mj_step)")
+              f"MuJoCo's step (collision {r['collision_us']:.0f} us), {r['step_us'] - r['mj_step_us']:.0f} us {rest}")
         print(f"  real-time factor ({model}): {r['rtf']:.4f}")
     if len(results) == 2:
         print(f"speed ratio planar / mesh (same process): {results[0]['wall'] / results[1]['wall']:.2f}")

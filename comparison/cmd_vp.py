@@ -78,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
         return 0
     n = design.layout.n_plates
-    print(f"vp (MuJoCo): {design.name}, case {case_name}: {rad_per_s_to_rpm(case.input_speed_rad_per_s):g} r/min, "
+    rpm = rad_per_s_to_rpm(case.input_speed_rad_per_s)
+    print(f"vp (MuJoCo, {args.contact} contact): {design.name}, case {case_name}: {rpm:g} r/min, "
           f"{case.load_torque_N_m:g} N m, {case.duration_s:g} s simulated in {summary['wall_time_s']:.1f} s wall "
           f"(real-time factor {summary['real_time_factor']:.3g})")
     print(f"steady window {summary['steady_start_s']:.4g} .. {summary['steady_end_s']:.4g} s")

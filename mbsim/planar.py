@@ -39,7 +39,10 @@ import numpy as np
 
 from mbsim import builder, teeth
 from reducer.errors import SolverError
+from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
+
+SLACK_SAFETY = 2.0  # factor on the per-step travel bound of the pair skipping (_contact_forces)
 
 
 def _rotate(points: np.ndarray, angle: float) -> np.ndarray:
@@ -83,23 +86,26 @@ def _penetration(av, an, na, bv, bn, nb, hint):
     """Separating-axis test of two convex CCW polygons A (av (na, 2), outward unit normals an) and B.
 
     Returns ``(depth, nx, ny, px, py, axis)``: depth > 0 when they overlap (then the unit normal from A to B
-    and the contact point, the middle of the witness points); otherwise depth 0 and ``axis`` the separating
-    axis found (B's edges 0..nb-1, A's nb..nb+na-1), which the caller passes back as ``hint`` next step: the
-    axis that parted a pair one step ago nearly always parts it again, so a separated pair costs one axis.
-    Then B's axes (a plate piece has few edges), then A's."""
+    and the contact point, the middle of the witness points); otherwise ``-gap`` (<= 0: the polygons' gap
+    along the separating axis found, a lower bound of their distance) and ``axis``, that axis (B's edges
+    0..nb-1, A's nb..nb+na-1), which the caller passes back as ``hint`` next step: the axis that parted a pair
+    one step ago nearly always parts it again, so a separated pair costs one axis. Then B's axes (a plate
+    piece has few edges), then A's."""
     if 0 <= hint < nb:
-        if _axis_gap(bv, bn, nb, av, na, hint)[0] >= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, hint
+        gap = _axis_gap(bv, bn, nb, av, na, hint)[0]
+        if gap >= 0.0:
+            return -gap, 0.0, 0.0, 0.0, 0.0, hint
     elif nb <= hint < nb + na:
-        if _axis_gap(av, an, na, bv, nb, hint - nb)[0] >= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, hint
+        gap = _axis_gap(av, an, na, bv, nb, hint - nb)[0]
+        if gap >= 0.0:
+            return -gap, 0.0, 0.0, 0.0, 0.0, hint
     best = -1e300
     bx = by = 0.0
     wx = wy = 0.0
     for e in range(nb):
         smin, kmin = _axis_gap(bv, bn, nb, av, na, e)
         if smin >= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, e
+            return -smin, 0.0, 0.0, 0.0, 0.0, e
         if smin > best:
             best = smin
             nx, ny = bn[e, 0], bn[e, 1]
@@ -108,7 +114,7 @@ def _penetration(av, an, na, bv, bn, nb, hint):
     for e in range(na):
         smin, kmin = _axis_gap(av, an, na, bv, nb, e)
         if smin >= 0.0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, nb + e
+            return -smin, 0.0, 0.0, 0.0, 0.0, nb + e
         if smin > best:
             best = smin
             nx, ny = an[e, 0], an[e, 1]
@@ -120,7 +126,7 @@ def _penetration(av, an, na, bv, bn, nb, hint):
 @numba.njit(cache=True)
 def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
                     out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
-                    stiffness, damping, xfrc, stats, contacts, hints):
+                    stiffness, damping, xfrc, stats, contacts, hints, slack, reach, dt):
     """Contact forces of the candidate pairs ``cand[:ncand]`` (rows: plate i, tooth k, piece s, output tooth j).
 
     The plate piece is moved into the output body's frame (where the output polygons are tabulated), the
@@ -128,7 +134,14 @@ def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, 
     each body's centre of mass, world frame), ``stats`` (n, 5) per plate (normal force sum, force on the
     output x/y, its torque about the output axis, contacts with force) and ``contacts`` (ncand, 6): depth,
     normal x/y, point x/y (world), force (0 when apart); ``hints`` (ncand,) keeps each pair's last separating
-    axis (:func:`_penetration`; any value is correct, -1 none). Returns the number of overlapping pairs."""
+    axis (:func:`_penetration`; any value is correct, -1 none).
+
+    ``slack`` (ncand,) keeps, per parted pair, how far its pieces are still apart at least (m): the gap along
+    the separating axis, less each step's bound on how far any point of the plate's pieces can move relative to
+    the output, ``SLACK_SAFETY (|v_p(c_o) - v_o(c_o)| + |w_p - w_o| reach) dt`` (plane velocities at the output
+    centre ``c_o``, ``reach`` bounds the pieces' distance from it). A pair with slack left cannot touch and is
+    skipped: exact (the same forces as testing it; ``dt = 0`` turns the skipping off). Returns the number of
+    overlapping pairs."""
     n = plate_body.shape[0]
     nvp = pl_v.shape[3]
     bv = np.empty((nvp, 2))
@@ -144,9 +157,25 @@ def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, 
     oc, os_ = xmat[ob, 0], xmat[ob, 3]
     ox, oy = xpos[ob, 0], xpos[ob, 1]
     ro = rootid[ob]
+    # per plate: bound on the relative travel of its pieces over this step
+    travel = np.empty(n)
+    wo = cvel[ob, 2]
+    vox = cvel[ob, 3] - wo * (oy - subtree_com[ro, 1])
+    voy = cvel[ob, 4] + wo * (ox - subtree_com[ro, 0])
+    for i in range(n):
+        pb = plate_body[i]
+        rp = rootid[pb]
+        wp = cvel[pb, 2]
+        vpx = cvel[pb, 3] - wp * (oy - subtree_com[rp, 1])
+        vpy = cvel[pb, 4] + wp * (ox - subtree_com[rp, 0])
+        travel[i] = SLACK_SAFETY * (math.sqrt((vpx - vox) ** 2 + (vpy - voy) ** 2) + abs(wp - wo) * reach) * dt
     touching = 0
     for c in range(ncand):
         i, k, s, j = cand[c, 0], cand[c, 1], cand[c, 2], cand[c, 3]
+        if slack[c] > 0.0:
+            slack[c] -= travel[i]
+            if slack[c] > 0.0:
+                continue  # still apart: its contacts row holds zeros from its last test
         for q in range(6):
             contacts[c, q] = 0.0
         pb = plate_body[i]
@@ -158,7 +187,10 @@ def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, 
         cx = tx + rc * pl_c[i, k, s, 0] - rs * pl_c[i, k, s, 1]
         cy = ty + rs * pl_c[i, k, s, 0] + rc * pl_c[i, k, s, 1]
         rr = out_r + pl_r[s]
-        if (out_c[j, 0] - cx) ** 2 + (out_c[j, 1] - cy) ** 2 >= rr * rr:
+        dc = math.sqrt((out_c[j, 0] - cx) ** 2 + (out_c[j, 1] - cy) ** 2)
+        if dc >= rr:
+            if dt > 0.0:
+                slack[c] = dc - rr
             continue
         nb = pl_nv[s]
         for e in range(nb):
@@ -171,6 +203,8 @@ def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, 
         depth, mx, my, lx, ly, axis = _penetration(out_v[j], out_n[j], out_v.shape[1], bv, bn, nb, hints[c])
         if depth <= 0.0:
             hints[c] = axis
+            if dt > 0.0:
+                slack[c] = -depth
             continue
         touching += 1
         nx, ny = oc * mx - os_ * my, os_ * mx + oc * my  # back to the world
@@ -251,53 +285,54 @@ def _select(theta_c, theta_w, xpos, xmat, plate_body, pl_c, phase, z1, pair_kind
     return m
 
 
-def _load_steps():
-    """``mj_step1`` and ``mj_step2`` of the MuJoCo library the bindings loaded, callable from numba (ctypes;
-    the pointers passed as integers, as the C ABI passes them). None when the library is not found."""
-    path = Path(mujoco.__file__).parent / f"libmujoco.so.{mujoco.__version__}"
-    if not path.exists():
-        return None
-    lib = ctypes.CDLL(str(path))  # the loaded library (dlopen returns the same handle)
-    fns = []
-    for name in ("mj_step1", "mj_step2"):
-        f = getattr(lib, name)
-        f.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-        f.restype = None
-        fns.append(f)
-    step1, step2 = fns
-
-    @numba.njit(cache=False)
-    def steps(nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com, xfrc,
-              plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c,
-              out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints):
-        touching = 0
-        for _ in range(nstep):
-            step1(mp, dp)
-            if count % update_steps == 0:
-                ncand = _select(qpos[jc], qpos[jw], xpos, xmat, plate_body, pl_c, phase, z1, pair_kind, pair_dj,
-                                pair_iv, pair_niv, cand)
-                if ncand < 0:
-                    return count, ncand, touching
-                hints[:ncand] = -1
-            count += 1
-            touching = _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
-                                       out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
-                                       stiffness, damping, xfrc, stats, contacts, hints)
-            step2(mp, dp)
-        return count, ncand, touching
-
-    return steps
+@numba.njit(cache=True)
+def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com,
+           xfrc, plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c,
+           out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints, slack, reach,
+           dt):
+    """``nstep`` steps: ``step1(m, d)``, candidates every ``update_steps`` steps, forces, ``step2(m, d)``
+    (``step1``/``step2``: MuJoCo's ``mj_step1``/``mj_step2`` as ctypes functions, passed as arguments so that
+    the compiled loop can be cached). Returns ``(count, ncand, touching)``; ``ncand < 0`` when the candidate
+    array overflowed."""
+    touching = 0
+    for _ in range(nstep):
+        step1(mp, dp)
+        if count % update_steps == 0:
+            ncand = _select(qpos[jc], qpos[jw], xpos, xmat, plate_body, pl_c, phase, z1, pair_kind, pair_dj,
+                            pair_iv, pair_niv, cand)
+            if ncand < 0:
+                return count, ncand, touching
+            hints[:ncand] = -1
+            slack[:ncand] = 0.0
+        count += 1
+        touching = _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_c, pl_r,
+                                   out_body, plate_body, xpos, xmat, xipos, cvel, subtree_com, rootid,
+                                   stiffness, damping, xfrc, stats, contacts, hints, slack, reach, dt)
+        step2(mp, dp)
+    return count, ncand, touching
 
 
-_STEPS = None
+_STEP_FUNCTIONS = None
 
 
-def compiled_steps():
-    """The numba stepping loop (built once per process; None without the MuJoCo library file)."""
-    global _STEPS
-    if _STEPS is None:
-        _STEPS = _load_steps() or False
-    return _STEPS or None
+def step_functions():
+    """``(mj_step1, mj_step2)`` of the MuJoCo library the bindings loaded, as ctypes functions (the pointers
+    passed as integers, as the C ABI passes them); None when the library file is not found."""
+    global _STEP_FUNCTIONS
+    if _STEP_FUNCTIONS is None:
+        path = Path(mujoco.__file__).parent / f"libmujoco.so.{mujoco.__version__}"
+        if not path.exists():
+            _STEP_FUNCTIONS = False
+        else:
+            lib = ctypes.CDLL(str(path))  # the loaded library (dlopen returns the same handle)
+            fns = []
+            for name in ("mj_step1", "mj_step2"):
+                f = getattr(lib, name)
+                f.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+                f.restype = None
+                fns.append(f)
+            _STEP_FUNCTIONS = tuple(fns)
+    return _STEP_FUNCTIONS or None
 
 
 class PlanarContact:
@@ -375,6 +410,12 @@ class PlanarContact:
         self.stats = np.zeros((n, 5))
         self.contacts = np.zeros((0, 6))
         self.hints = np.zeros(0, dtype=np.int64)
+        self.slack = np.zeros(0)
+        # bound on a plate piece's distance from the output centre: its radius about the plate's gear centre
+        # plus the eccentricity, with 10% and 1 mm to spare (the bearing shifts are tens of microns)
+        r_piece = float(np.max(np.linalg.norm(self.pl_v + np.array([lb, 0.0]), axis=-1)))
+        self.reach = 1.1 * (r_piece + InternalPair.from_design(design).centre_distance) + 1e-3
+        self.skip = True  # skip pairs that cannot touch this step (exact; False tests every candidate)
         self.touching = 0
         self._count = 0
         self.use_compiled = True  # False: the same steps from Python (tests compare the two)
@@ -387,12 +428,14 @@ class PlanarContact:
                              self.plate_body, self.pl_c, self.phase, self.z1, self.pair_kind, self.pair_dj,
                              self.pair_iv, self.pair_niv, self.cand)
         self.hints[: max(self.ncand, 0)] = -1
+        self.slack[: max(self.ncand, 0)] = 0.0
 
     def _allocate(self) -> None:
         if len(self.cand) < self.capacity:
             self.cand = np.zeros((self.capacity, 4), dtype=np.int64)
             self.contacts = np.zeros((self.capacity, 6))
             self.hints = np.full(self.capacity, -1, dtype=np.int64)
+            self.slack = np.zeros(self.capacity)
 
     def update(self, data: mujoco.MjData) -> None:
         """Refill the candidates every ``update_steps`` calls (and at the first)."""
@@ -402,17 +445,21 @@ class PlanarContact:
 
     # --- forces ------------------------------------------------------------------------------------------
     def apply(self, data: mujoco.MjData) -> None:
+        """The forces at the current kinematics, every candidate tested (no skipping: any state)."""
+        self._allocate()
+        self.slack[: self.ncand] = 0.0
         self.touching = _contact_forces(
             self.cand, self.ncand, self.out_v, self.out_n, self.out_c, self.out_r, self.pl_v, self.pl_n,
             self.pl_nv, self.pl_c, self.pl_r, self.out_body, self.plate_body, data.xpos, data.xmat, data.xipos,
             data.cvel, data.subtree_com, self.rootid, self.stiffness, self.damping, data.xfrc_applied,
-            self.stats, self.contacts, self.hints)
+            self.stats, self.contacts, self.hints, self.slack, self.reach, 0.0)
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
         """``nstep`` MuJoCo steps with the contact forces of each step's start state: ``mj_step1``, candidates,
-        forces, ``mj_step2``; in one compiled loop (:func:`compiled_steps`) unless ``use_compiled`` is False."""
-        fn = compiled_steps() if self.use_compiled else None
-        if fn is None:
+        forces, ``mj_step2``; in one compiled loop (:func:`_steps`) unless ``use_compiled`` is False or the
+        library file is not found (:func:`step_functions`)."""
+        fns = step_functions() if self.use_compiled else None
+        if fns is None:
             for _ in range(nstep):
                 mujoco.mj_step1(model, data)
                 self.update(data)
@@ -421,12 +468,13 @@ class PlanarContact:
             return
         self._allocate()
         d = data
-        self._count, ncand, self.touching = fn(
-            nstep, model._address, d._address, self._count, self.update_steps, d.qpos, self.jc, self.jw, d.xpos,
+        self._count, ncand, self.touching = _steps(
+            *fns, nstep, model._address, d._address, self._count, self.update_steps, d.qpos, self.jc, self.jw, d.xpos,
             d.xmat, d.xipos, d.cvel, d.subtree_com, d.xfrc_applied, self.plate_body, self.pl_c, self.phase, self.z1,
             self.pair_kind, self.pair_dj, self.pair_iv, self.pair_niv, self.cand, self.ncand, self.out_v, self.out_n,
             self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid,
-            self.stiffness, self.damping, self.stats, self.contacts, self.hints)
+            self.stiffness, self.damping, self.stats, self.contacts, self.hints, self.slack, self.reach,
+            model.opt.timestep if self.skip else 0.0)
         if ncand < 0:
             raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
         self.ncand = ncand

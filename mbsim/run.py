@@ -203,9 +203,10 @@ class Prototype:
         c = self.case
         omega, ramp = c.input_speed_rad_per_s, c.ramp_time_s
         ctrl = self.data.ctrl
-        ctrl[self.idx.act["input_drive"]] = omega * step_ramp(t, ramp)
-        ctrl[self.idx.act["input_drive_rate"]] = omega * step_ramp(t, ramp)
-        ctrl[self.idx.act["load"]] = load_scale * c.load_torque_N_m * step_ramp(t, ramp)
+        r = step_ramp(t, ramp)
+        ctrl[self.idx.act["input_drive"]] = omega * r
+        ctrl[self.idx.act["input_drive_rate"]] = omega * r
+        ctrl[self.idx.act["load"]] = load_scale * c.load_torque_N_m * r
 
     def step(self, nstep: int = 1) -> None:
         """``nstep`` steps, the controls set before each."""
@@ -251,7 +252,7 @@ class Prototype:
     def check_finite(self) -> None:
         d = self.data
         bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
-        if bad or not np.all(np.isfinite(d.qacc)):
+        if bad or not math.isfinite(float(np.sum(d.qacc))):  # a NaN or inf anywhere makes the sum non-finite
             dof = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].lastinfo)
             name = self.model.joint(int(self.model.dof_jntid[dof])).name if 0 <= dof < self.model.nv else "?"
             raise SolverError(

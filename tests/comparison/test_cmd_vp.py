@@ -31,6 +31,16 @@ def test_vp_json_and_result_file(design, tmp_path, capsys):
         assert (out / fig).stat().st_size > 1000
 
 
+def test_vp_planar_contact(design, tmp_path, capsys):
+    """``--contact planar`` runs the planar contact, says so and records it in the result."""
+    out = tmp_path / "vpp"
+    assert main(["vp", "--duration", "0.02", "--contact", "planar", "--out", str(out), "--no-figures"]) == 0
+    assert "planar contact" in capsys.readouterr().out
+    assert load_result(out / "vp_vp360.nc").attrs["contact_model"] == "planar"
+    with pytest.raises(SystemExit):
+        main(["vp", "--contact", "analytic", "--out", str(out)])
+
+
 def test_vp_prints_the_paper_ranges(design, tmp_path, capsys):
     assert main(["vp", "--duration", "0.01", "--out", str(tmp_path / "v"), "--no-figures"]) == 0
     text = capsys.readouterr().out

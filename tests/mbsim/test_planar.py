@@ -98,6 +98,9 @@ def test_planar_forces_are_the_calibrated_spring(design):
 
 
 def test_compiled_loop_equals_the_python_loop(design):
+    """The compiled loop (MuJoCo's step functions called from numba, parted pairs skipped while they cannot
+    touch) and the Python loop (every candidate tested every step) give bit-identical states and forces:
+    the skipping is exact."""
     case = short_case(design, duration=0.01)
     contact = calibrate.contact_for(design, case)
     states = []
@@ -151,7 +154,8 @@ def test_bad_options_are_refused(design):
 
 
 def test_planar_contact_conserves_energy_without_damping(design):
-    """Ring test of the output's torsional mode with every damper off (contact and joints): the explicit
+    """Ring test of the output's torsional mode with the contact and joint dampers off (the held crank's
+    velocity servo remains): the explicit
     spring under MuJoCo's semi-implicit Euler neither gains nor loses energy, |damping ratio| < 0.005
     (measured -0.0015 over 30 cycles); with the design's dampers the mode is damped (ratio > 0.01)."""
     from mbsim.convergence import ring
