@@ -50,11 +50,13 @@ import numpy as np
 from numba.extending import register_jitable
 
 from reducer import kinematics as kin
+from reducer.design import MESH_DAMPING_MODELS
 from reducer.errors import DesignError
 from reducer.gears import InternalPair
+from reducer.mesh import mesh_damping  # Eq. 14 (corrected); shared with mbsim, re-exported here
 
 STIFFNESS_MODELS = {"constant": 0, "harmonic": 1, "ishikawa": 2}
-DAMPING_MODELS = ("table", "ratio")
+DAMPING_MODELS = MESH_DAMPING_MODELS
 SUPPORT_CRANK_MODES = {"prescribed": 0, "free": 1}
 """``support_crank`` option: the paper's 12 DOF with both cranks prescribed (default), or the free support crank."""
 SUPPORT_DOF = "phi_s"
@@ -135,27 +137,6 @@ class ModelParams(NamedTuple):
     gravity: float  # along -y, m/s^2
     support_free: int  # 0: support crank prescribed (12 DOF); 1: free (13 DOF, phi_s last)
     i_s: float  # support crankshaft inertia about its axis, kg m^2 (used when support_free = 1)
-
-
-def mesh_damping(design, *, model: str | None = None, mesh_stiffness: float | None = None) -> float:
-    """Mesh damping c_m (N s/m): Table 2's value ("table") or Eq. 14 corrected ("ratio").
-
-    Eq. 14 corrected: ``c_m = 2 xi_m sqrt(k_m I1 I2 / (I1 r_b2^2 + I2 r_b1^2))`` - twice the damping ratio times
-    the square root of the mesh stiffness and the equivalent mass of the two gears along the line of action
-    ``m_e = 1 / (r_b1^2 / I1 + r_b2^2 / I2)``. The printed form has ``r_b1^2 r_b2^2`` in the numerator (wrong
-    units: N s m) and the indices swapped in the denominator (``I1 r_b1^2 + I2 r_b2^2``).
-    """
-    model = model or design.mesh.damping_model
-    if model == "table":
-        return design.mesh.damping_N_s_per_m
-    if model != "ratio":
-        raise DesignError(f"mesh damping model {model!r} is not allowed; one of {DAMPING_MODELS}")
-    pair = InternalPair.from_design(design)
-    k = mesh_stiffness if mesh_stiffness is not None else design.mesh.mean_stiffness_N_per_m
-    i1, i2 = design.output_gear.inertia_kg_m2, design.plate_gear.inertia_kg_m2
-    rb1, rb2 = pair.base_radius1, pair.base_radius2
-    m_e = i1 * i2 / (i1 * rb2**2 + i2 * rb1**2)
-    return 2.0 * design.mesh.damping_ratio * math.sqrt(k * m_e)
 
 
 def build_params(

@@ -40,6 +40,7 @@ import numpy as np
 from reducer.errors import DesignError
 from reducer.gears import GearGeometry, InternalPair
 from reducer.kinematics import crank_phase, plate_tooth_turn
+from reducer.mesh import mesh_damping
 
 MJCF_DIR = Path(__file__).resolve().parent.parent / "models" / "mjcf"
 
@@ -355,9 +356,10 @@ def contact_inv_weight(design, case) -> float:
 
 def default_contact(design) -> ContactParams:
     """First guess of the per-contact parameters before calibration: the design's mesh stiffness shared
-    by ``ASSUMED_CONTACTS`` simultaneous contacts, the damping in the same proportion."""
+    by ``ASSUMED_CONTACTS`` simultaneous contacts, the damping (:func:`reducer.mesh.mesh_damping`, the design's
+    damping model) in the same proportion."""
     k = design.mesh.mean_stiffness_N_per_m / ASSUMED_CONTACTS
-    c = design.mesh.damping_N_s_per_m / ASSUMED_CONTACTS
+    c = mesh_damping(design) / ASSUMED_CONTACTS
     return ContactParams(stiffness_N_per_m=k, damping_N_s_per_m=c)
 
 

@@ -33,6 +33,7 @@ from mbsim import builder, teeth
 from mbsim.builder import BuildOptions, ContactParams
 from reducer.errors import SolverError
 from reducer.io import write_text_atomic
+from reducer.mesh import mesh_damping
 
 log = logging.getLogger(__name__)
 
@@ -104,7 +105,7 @@ def fingerprint(design, case, options: BuildOptions | None = None) -> str:
     key = repr((
         CALIBRATION_VERSION, design.layout, design.output_gear, design.plate_gear, design.output_bearing,
         design.planetary_bearing, design.crankshaft, design.mesh.mean_stiffness_N_per_m,
-        design.mesh.damping_N_s_per_m, round(case.load_torque_N_m, 6), options.timestep_s, options.n_slices,
+        mesh_damping(design), round(case.load_torque_N_m, 6), options.timestep_s, options.n_slices,
         teeth.CENTRED_CHORDS, teeth.HULL_TOLERANCE_M, teeth.PIECES_VERSION, teeth.DEFAULT_FLANK_POINTS,
         teeth.TIP_ARC_POINTS,
         options.flank_points, options.contact_offset_m, options.integrator, builder.COLLISION_WIDTH_MODULES,
@@ -177,7 +178,7 @@ def calibrate(design, case, *, options: BuildOptions | None = None, tolerance: f
     """Find the per-contact stiffness giving the design's mean mesh stiffness at the case's load."""
     options = options or BuildOptions()
     target = design.mesh.mean_stiffness_N_per_m
-    ratio_c = design.mesh.damping_N_s_per_m / target
+    ratio_c = mesh_damping(design) / target  # the design's damping model (table value or Eq. 14)
     k_c = builder.default_contact(design).stiffness_N_per_m
     history = []
     prev = None

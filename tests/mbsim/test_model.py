@@ -183,3 +183,20 @@ def test_render_picture_and_video(design, tmp_path, video_suffix):
     image = plt.imread(out)
     assert image.shape[0] > 100 and image.std() > 0.02
     assert video.stat().st_size > 1000
+
+
+def test_contact_damping_follows_the_design_damping_model(design):
+    """The contact damping is the design's mesh damping shared like the stiffness, from its damping model:
+    with ``damping_model = "ratio"`` Eq. 14 (reducer.mesh), not the table value (set absurd here)."""
+    import dataclasses
+
+    from mbsim import builder as b
+    from reducer.mesh import mesh_damping
+
+    ratio = dataclasses.replace(design, mesh=dataclasses.replace(design.mesh, damping_model="ratio",
+                                                                 damping_N_s_per_m=1.0))
+    c = b.default_contact(ratio).damping_N_s_per_m
+    assert c == pytest.approx(mesh_damping(ratio, model="ratio") / b.ASSUMED_CONTACTS, rel=1e-12)
+    assert c * b.ASSUMED_CONTACTS > 100.0  # Eq. 14 gives kN s/m for this design, far from the 1 N s/m table value
+    table = b.default_contact(design)
+    assert table.damping_N_s_per_m == pytest.approx(design.mesh.damping_N_s_per_m / b.ASSUMED_CONTACTS, rel=1e-12)
