@@ -1,0 +1,164 @@
+"""``threering sweep``: operating-point sweeps (input speed x load torque) through the solvers and the statics.
+
+Every (r/min, N m) pair of ``--rpm`` x ``--torque`` is one case of the design (the base ``--case`` with that
+speed and torque), run by each solver of ``--solvers`` as ``threering compare`` runs it by default (ramp +
+settle + one crank revolution at the point's speed; ``--full``: the case's duration), with the quasi-static
+reference beside it. Results are cached in ``OUT/cache`` (keys of :func:`comparison.cmd_compare.cache_key`), so
+a rerun reuses them. Writes ``OUT/sweep.csv``, ``OUT/sweep.json`` and three figures; logic in
+:mod:`comparison.sweep`; docs/sweeps.md.
+
+Exit status: 0 when the files are written; 2 for bad input or a diverged run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+from comparison.common import add_design_option, print_json
+
+
+def register(subparsers) -> None:
+    from comparison.cmd_compare import SUPPORT_CRANKS
+    from comparison.cmd_vp import CONTACT_MODELS
+
+    p = subparsers.add_parser(
+        "sweep", help="sweep operating points (input speed x load torque) through the solvers and the statics",
+        description="Run every (speed, torque) pair of --rpm x --torque through the lumped solver and/or the MuJoCo "
+        "prototype (short runs as threering compare makes them, cached under OUT/cache) and the quasi-static "
+        "reference; write OUT/sweep.csv, OUT/sweep.json (one row per point and solver) and figures. "
+        "See docs/sweeps.md.",
+    )
+    add_design_option(p)
+    p.add_argument("--case", default="vp360", help="base operating case of the design; its ramp, gravity and "
+                   "friction are kept, its speed and torque replaced by each point's (default vp360)")
+    p.add_argument("--rpm", required=True, metavar="LIST",
+                   help="comma-separated input crank speeds in r/min, each > 0 (e.g. 120,240,360)")
+    p.add_argument("--torque", required=True, metavar="LIST",
+                   help="comma-separated load torques in N m, each >= 0 (e.g. 550,1100)")
+    p.add_argument("--solvers", default="lumped,mbsim", help="comma-separated: lumped, mbsim (default both)")
+    p.add_argument("--mbsim-contact", choices=CONTACT_MODELS, default="planar",
+                   help="MuJoCo tooth contact: planar (default for sweeps: mbsim.planar, about 4-5x faster than "
+                   "mesh with the same forces within 2e-3, docs/mbsim-model.md 'Planar contact') or mesh (MuJoCo "
+                   "collides the tooth prisms: the reference of threering compare)")
+    p.add_argument("--lumped-support-crank", choices=SUPPORT_CRANKS, default=SUPPORT_CRANKS[0],
+                   help="lumped variant: free (13 DOF, the mechanism, as the statics and MuJoCo; default) or "
+                   "prescribed (the paper's 12 DOF)")
+    length = p.add_mutually_exclusive_group()
+    length.add_argument("--duration", type=float, default=None, metavar="D",
+                        help="simulated time of every point, s (default: ramp + settle + 1.05 crank revolutions "
+                        "at the point's speed)")
+    length.add_argument("--full", action="store_true", help="simulate the case's own duration at every point")
+    p.add_argument("--settle", type=float, default=None, metavar="S",
+                   help="settling time after the ramp before the steady window, s (default 0.02)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="points run in parallel in N worker processes (default 1; results do not depend on N)")
+    p.add_argument("--no-cache", action="store_true", help="recompute every run (no OUT/cache)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--json", action="store_true", help="print a JSON summary to stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from comparison import metrics
+    from comparison import sweep as S
+    from comparison.common import resolve_case
+    from reducer.errors import DesignError
+
+    # validate everything before running anything
+    rpms = S.parse_values("--rpm", args.rpm, unit="r/min", positive=True, example="120,240,360")
+    torques = S.parse_values("--torque", args.torque, unit="N m", positive=False, example="550,1100")
+    solvers = S.parse_solvers(args.solvers)
+    if isinstance(args.jobs, bool) or not isinstance(args.jobs, int) or args.jobs < 1:
+        raise DesignError(f"--jobs: {args.jobs!r} is not allowed; an integer >= 1")
+    settle = metrics.DEFAULT_SETTLE_S if args.settle is None else args.settle
+    if not (math.isfinite(settle) and settle >= 0):
+        raise DesignError(f"--settle: {settle:g} s is not allowed; a finite number >= 0")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise DesignError(f"--duration: {args.duration:g} s is not allowed; a finite number > 0")
+    options = {s: S.solver_options(s, lumped_support_crank=args.lumped_support_crank,
+                                   mbsim_contact=args.mbsim_contact) for s in solvers}
+    # the base case (with --duration and its ramp fitted as every other command fits it)
+    design, case_name, base = resolve_case(argparse.Namespace(design=args.design, case=args.case,
+                                                              duration=args.duration))
+    points = S.grid(rpms, torques)
+    cases = [S.point_case(base, pt, settle_s=settle, duration_s=args.duration, full=args.full) for pt in points]
+    out = Path(args.out)
+    cache_dir = None if args.no_cache else out / "cache"
+    runs = tuple((s, tuple(sorted(options[s].items()))) for s in solvers)
+    tasks = [S.PointTask(index=j, point=pt, design=design, case_name=case_name, case=c, runs=runs,
+                         cache_dir=cache_dir, settle_s=settle) for j, (pt, c) in enumerate(zip(points, cases,
+                                                                                                strict=True))]
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    print(f"threering sweep: {len(points)} point(s) x {len(solvers)} solver(s) ({', '.join(solvers)}), "
+          f"{args.jobs} job(s), output in {out}", file=sys.stderr)
+    if "mbsim" in solvers:
+        print(f"threering sweep: MuJoCo contact '{args.mbsim_contact}'; calibrating it once per load torque "
+              "(the committed calibration where it matches, else about 10 s each; cached)", file=sys.stderr)
+        tasks = S.prepare_contacts(design, tasks, jobs=args.jobs)
+    with tqdm(total=len(tasks), unit="point", desc="sweep", file=sys.stderr) as bar:
+        results = S.run_sweep(tasks, jobs=args.jobs, on_point=lambda _res: bar.update(1))
+    rows = [r for res in results for r in res.rows]
+    run_info = [r for res in results for r in res.runs]
+    wall = time.perf_counter() - t0
+    meta = {
+        "case": case_name,
+        "grid": {"input_speed_rpm": list(rpms), "load_torque_N_m": list(torques)},
+        "solvers": list(solvers),
+        "lumped_support_crank": args.lumped_support_crank if "lumped" in solvers else None,
+        "mbsim_contact": args.mbsim_contact if "mbsim" in solvers else None,
+        "settle_s": settle,
+        "duration": ("given" if args.duration is not None else "full" if args.full else "short"),
+        "base_case": {"ramp_time_s": base.ramp_time_s, "gravity_m_per_s2": base.gravity_m_per_s2,
+                      "friction_coefficient": base.friction_coefficient, "duration_s": base.duration_s},
+        "cache": str(cache_dir) if cache_dir is not None else None,
+    }
+    paths = S.write_outputs(out, rows, design=design, meta=meta, runs=run_info)
+    cached = sum(1 for r in run_info if r["from_cache"])
+    summary = {
+        "out": str(out),
+        "files": {k: str(v) for k, v in paths.items()},
+        "points": len(points),
+        "rows": len(rows),
+        "runs_computed": len(run_info) - cached,
+        "runs_from_cache": cached,
+        "jobs": args.jobs,
+        "wall_time_s": wall,
+        "max_relative_error_mean_mesh_force_vs_closed_form": _max_rel(
+            rows, [f"mesh_force_mean_{p}_N" for p in S.plate_labels(design)], "closed_form_mean_mesh_force_N"),
+        "max_relative_error_output_speed_vs_kinematics": _max_rel(
+            rows, ["output_speed_mean_rad_per_s"], "kinematic_output_speed_rad_per_s"),
+    }
+    if args.json:
+        print_json(summary)
+    else:
+        print(_text_table(rows, S.plate_labels(design)))
+        print(f"{len(rows)} row(s): {cached} run(s) from the cache, {len(run_info) - cached} computed, "
+              f"{wall:.1f} s wall")
+        print(f"table: {paths['sweep.csv'].resolve()}")
+    return 0
+
+
+def _max_rel(rows, keys, ref) -> float | None:
+    errs = [abs(r[k] - r[ref]) / abs(r[ref]) for r in rows for k in keys
+            if r[ref] and math.isfinite(r[k]) and math.isfinite(r[ref])]
+    return max(errs) if errs else None
+
+
+def _text_table(rows, plates) -> str:
+    head = f"{'r/min':>8} {'N m':>8} {'solver':>7} {'F mean [N]':>11} {'statics':>11} {'F rms [N]':>10} " \
+           f"{'w mean [rad/s]':>15} {'ripple rms':>11}"
+    lines = [head]
+    for r in rows:
+        f = sum(r[f"mesh_force_mean_{p}_N"] for p in plates) / len(plates)
+        fs = sum(r[f"statics_mesh_force_mean_{p}_N"] for p in plates) / len(plates)
+        rms = sum(r[f"mesh_force_rms_varying_{p}_N"] for p in plates) / len(plates)
+        lines.append(f"{r['input_speed_rpm']:>8.6g} {r['load_torque_N_m']:>8.6g} {r['solver']:>7} {f:>11.6g} "
+                     f"{fs:>11.6g} {rms:>10.4g} {r['output_speed_mean_rad_per_s']:>15.6g} "
+                     f"{r['output_speed_ripple_rms_rad_per_s']:>11.4g}")
+    return "\n".join(lines)

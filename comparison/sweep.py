@@ -1,0 +1,520 @@
+"""Operating-point sweeps: every (input speed, load torque) pair through one or both solvers and the statics.
+
+A sweep is a grid of :class:`Point` s (input speed in rad/s, load torque in N m: SI inside; r/min only at the
+command line). Each point is one case of the design (:func:`point_case`: the base case with the point's speed
+and torque, and by default the short duration of ``threering compare``: ramp + settle + 1.05 crank
+revolutions at the point's speed). Per point and solver the run goes through
+:func:`comparison.cmd_compare.run_or_load` (so a cache directory makes a rerun reuse its results), and the
+quasi-static reference :func:`comparison.statics.solve_statics` is solved for the same case.
+
+Statistics are those of :mod:`comparison.metrics` (:func:`~comparison.metrics.steady_window`,
+:func:`~comparison.metrics.solver_statistics`, :func:`~comparison.metrics.statics_statistics`), each solver on its
+own steady window, so that a row does not depend on which other solvers ran. One row per point and solver
+(:func:`columns` names them, units in the names).
+
+The MuJoCo contact is calibrated per load torque (:func:`mbsim.calibrate.contact_for`: the committed calibration
+when its fingerprint matches, otherwise a few static runs, about 10 s). A sweep calibrates each distinct torque
+once (:func:`contact_for_torque`, cached as ``contact-<fingerprint>.json`` in the cache directory) and passes the
+contact to every run at that torque.
+
+Points run in parallel in worker processes (:func:`run_sweep`, ``jobs``); each run is deterministic and
+independent of the others and rows are ordered by the grid, so the table does not depend on ``jobs``.
+:func:`write_outputs` is the one function that touches the disk (atomically); the figures are pure functions of
+the rows (:func:`plot_mean_force`, ...), so ``sweep.json`` redraws them (:func:`load_rows`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from reducer.errors import DesignError, SolverError
+from reducer.units import rpm_to_rad_per_s
+
+log = logging.getLogger(__name__)
+
+SCHEMA_VERSION = "threering.sweep/1"
+SOLVERS = ("lumped", "mbsim")  # as comparison.cmd_compare.SOLVERS
+DEFAULT_MBSIM_CONTACT = "planar"  # 4-5x faster than mesh with the same forces (docs/mbsim-model.md, "Planar contact")
+FIGURES = ("mean_mesh_force.png", "mesh_force_rms.png", "output_speed_ripple.png")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Input
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def parse_values(option: str, text: str, *, unit: str, positive: bool, example: str = "") -> tuple[float, ...]:
+    """Comma-separated numbers of command-line option ``option`` (in ``unit``), distinct, finite and > 0
+    (``positive``) or >= 0. Raises :class:`DesignError` naming the option, the value and what is allowed."""
+    bound = "> 0" if positive else ">= 0"
+    allowed = (f"allowed: a comma-separated list of distinct finite numbers in {unit}, each {bound}"
+               + (f" (e.g. {example})" if example else ""))
+    items = [s.strip() for s in str(text).split(",")]
+    if not text or not str(text).strip() or any(not s for s in items):
+        raise DesignError(f"{option}: {text!r} is not a list of numbers; {allowed}")
+    values = []
+    where = f" in {text!r}" if len(items) > 1 else ""
+    for s in items:
+        try:
+            v = float(s)
+        except ValueError:
+            raise DesignError(f"{option}: {s!r}{where} is not a number; {allowed}") from None
+        if not math.isfinite(v) or (v <= 0 if positive else v < 0):
+            raise DesignError(f"{option}: {s!r}{where} is out of range; {allowed}")
+        values.append(v)
+    if len(set(values)) != len(values):
+        raise DesignError(f"{option}: {text!r} repeats a value; {allowed}")
+    return tuple(values)
+
+
+def parse_solvers(text: str) -> tuple[str, ...]:
+    """``lumped``, ``mbsim`` or both, comma-separated, each at most once."""
+    names = [s.strip() for s in str(text).split(",") if s.strip()]
+    if not names or len(set(names)) != len(names) or any(n not in SOLVERS for n in names):
+        raise DesignError(f"--solvers: {text!r} is not allowed; one or both of {', '.join(SOLVERS)}, comma-separated, "
+                          "each once")
+    return tuple(n for n in SOLVERS if n in names)  # a fixed order: the table does not depend on how they are typed
+
+
+@dataclass(frozen=True)
+class Point:
+    """One operating point: input crank speed [rad/s] and load torque [N m]; ``rpm`` labels it as the user typed
+    it (r/min, the table's first column: converting the speed back would print 239.99999999999997)."""
+
+    input_speed_rad_per_s: float
+    load_torque_N_m: float
+    rpm: float
+
+
+def grid(rpms: Sequence[float], torques: Sequence[float]) -> list[Point]:
+    """Every (speed, torque) pair, speed-major in the given orders. ``rpms`` in r/min (the user's edge)."""
+    return [Point(rpm_to_rad_per_s(r), float(t), float(r)) for r in rpms for t in torques]
+
+
+def point_case(case, point: Point, *, settle_s: float, duration_s: float | None = None, full: bool = False):
+    """The base ``case`` at ``point``: its speed and torque, and the duration.
+
+    ``duration_s`` given: that (the ramp already fitted to it by the caller); ``full``: the case's own duration;
+    otherwise the short run of ``threering compare`` at the point's speed (ramp + settle + 1.05 revolutions),
+    *not* capped at the case's duration as ``compare`` caps it, so that every point's window holds one revolution.
+    """
+    from comparison.cmd_compare import short_duration
+
+    c = case.with_changes(input_speed_rad_per_s=point.input_speed_rad_per_s, load_torque_N_m=point.load_torque_N_m)
+    if duration_s is not None:
+        return c.with_changes(duration_s=duration_s)
+    if full:
+        return c
+    return c.with_changes(duration_s=short_duration(c, settle_s=settle_s))
+
+
+def solver_options(solver: str, *, lumped_support_crank: str = "free", mbsim_contact: str = DEFAULT_MBSIM_CONTACT):
+    """Options of the solver's run (part of the cache key), as ``threering compare`` builds them."""
+    from comparison.cmd_compare import lumped_options
+    from comparison.cmd_vp import CONTACT_MODELS
+
+    if solver == "lumped":
+        return lumped_options(lumped_support_crank)
+    if solver == "mbsim":
+        if mbsim_contact not in CONTACT_MODELS:
+            raise DesignError(f"--mbsim-contact: {mbsim_contact!r} is not allowed; one of {CONTACT_MODELS}")
+        return {} if mbsim_contact == "mesh" else {"contact_model": mbsim_contact}
+    raise DesignError(f"--solvers: {solver!r} is not allowed; one of {SOLVERS}")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Columns and statistics
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def plate_labels(design) -> list[str]:
+    return [f"n{i + 1}" for i in range(design.layout.n_plates)]
+
+
+def columns(design) -> list[tuple[str, str]]:
+    """(column name, description) of a sweep row, units in the names; plates ``n1..nN`` of ``design``."""
+    cols = [
+        ("input_speed_rpm", "input crank speed of the point, r/min"),
+        ("input_speed_rad_per_s", "input crank speed of the point, rad/s"),
+        ("load_torque_N_m", "load torque of the point, N m"),
+        ("solver", "lumped (with the support-crank variant of the sweep) or mbsim (with its contact model)"),
+        ("closed_form_mean_mesh_force_N", "T / (N r_b1): the mean mesh force per plate of torque balance"),
+    ]
+    for p in plate_labels(design):
+        cols += [
+            (f"mesh_force_mean_{p}_N", f"mean mesh force of plate {p} on the steady window (metrics mesh_force.mean)"),
+            (f"statics_mesh_force_mean_{p}_N", f"statics: mean mesh force of plate {p} over a crank revolution"),
+            (f"mesh_force_rms_varying_{p}_N", f"RMS of the varying part of plate {p}'s mesh force (mesh_force."
+             "rms_varying)"),
+            (f"statics_mesh_force_rms_varying_{p}_N", f"statics: RMS of plate {p}'s mesh force variation with crank "
+             "angle (the slow, crank-order part only: no mesh-frequency dynamics)"),
+            (f"mesh_force_crank_order_1_{p}_N", f"amplitude of plate {p}'s mesh force at the crank frequency "
+             "(mesh_force.crank_order_1; empty when the window holds less than a revolution)"),
+            (f"statics_mesh_force_crank_order_1_{p}_N", f"statics: amplitude of plate {p}'s mesh force at the crank "
+             "order"),
+        ]
+    cols += [
+        ("output_speed_mean_rad_per_s", "mean output speed (absolute; negative: the output turns clockwise)"),
+        ("kinematic_output_speed_rad_per_s", "speed_ratio x the point's input speed"),
+        ("output_speed_ripple_rms_rad_per_s", "RMS of the output speed about its mean (output_speed.ripple_rms)"),
+        ("output_bearing_mean_load_N", "mean magnitude of the output bearing's force (bearing.mean_load.output)"),
+        ("statics_output_bearing_mean_load_N", "statics: mean magnitude of the output bearing's force"),
+        ("window_crank_revolutions", "whole crank revolutions in the steady window (0: a mesh-cycle window)"),
+        ("window_start_s", "start of the steady window, s"),
+        ("window_end_s", "end of the steady window (end of the run), s"),
+    ]
+    return cols
+
+
+def point_rows(design, point: Point, results: dict, statics, *, settle_s: float) -> list[dict[str, object]]:
+    """The rows of one point: ``results`` maps solver name -> result dataset, ``statics`` the point's
+    :class:`~comparison.statics.StaticsResult`. Missing statistics are NaN."""
+    from comparison import metrics
+    from reducer.gears import InternalPair
+    from reducer.kinematics import speed_ratio
+
+    nan = float("nan")
+    st = metrics.statics_statistics(statics, design)
+    st_rms = statics.summary()["mesh_force_variation_rms_N"]
+    closed = point.load_torque_N_m / (design.layout.n_plates * InternalPair.from_design(design).base_radius1)
+    rows = []
+    for solver, ds in results.items():
+        window = metrics.steady_window([ds], design, settle_s=settle_s)
+        s = metrics.solver_statistics(ds, design, window, harmonics=1)
+        row: dict[str, object] = {
+            "input_speed_rpm": point.rpm,
+            "input_speed_rad_per_s": point.input_speed_rad_per_s,
+            "load_torque_N_m": point.load_torque_N_m,
+            "solver": solver,
+            "closed_form_mean_mesh_force_N": closed,
+        }
+        for p in plate_labels(design):
+            row[f"mesh_force_mean_{p}_N"] = s.get(f"mesh_force.mean.{p}", nan)
+            row[f"statics_mesh_force_mean_{p}_N"] = st.get(f"mesh_force.mean.{p}", nan)
+            row[f"mesh_force_rms_varying_{p}_N"] = s.get(f"mesh_force.rms_varying.{p}", nan)
+            row[f"statics_mesh_force_rms_varying_{p}_N"] = float(st_rms[p])
+            row[f"mesh_force_crank_order_1_{p}_N"] = s.get(f"mesh_force.crank_order_1.{p}", nan)
+            row[f"statics_mesh_force_crank_order_1_{p}_N"] = st.get(f"mesh_force.crank_order_1.{p}", nan)
+        row.update({
+            "output_speed_mean_rad_per_s": s["output_speed.mean"],
+            "kinematic_output_speed_rad_per_s": speed_ratio(design) * point.input_speed_rad_per_s,
+            "output_speed_ripple_rms_rad_per_s": s["output_speed.ripple_rms"],
+            "output_bearing_mean_load_N": s.get("bearing.mean_load.output", nan),
+            "statics_output_bearing_mean_load_N": st.get("bearing.mean_load.output", nan),
+            "window_crank_revolutions": window.count if window.kind == "crank_revolutions" else 0,
+            "window_start_s": window.start_s,
+            "window_end_s": window.end_s,
+        })
+        rows.append({k: (float(v) if isinstance(v, float) else v) for k, v in row.items()})
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Running
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def contact_for_torque(design, case, *, cache_dir: Path | None):
+    """The calibrated MuJoCo contact at ``case``'s load (:func:`mbsim.calibrate.contact_for`), kept in
+    ``cache_dir/contact-<fingerprint>.json`` so that each torque is calibrated once per sweep directory."""
+    from mbsim import calibrate
+    from mbsim.builder import ContactParams
+    from reducer.io import write_text_atomic
+
+    path = None
+    if cache_dir is not None:
+        path = Path(cache_dir) / f"contact-{calibrate.fingerprint(design, case)}.json"
+        if path.is_file():
+            fields = json.loads(path.read_text(encoding="utf-8"))
+            return ContactParams(**{k: v for k, v in fields.items() if k != "load_torque_N_m"})
+    contact = calibrate.contact_for(design, case)
+    if path is not None:
+        doc = {"load_torque_N_m": case.load_torque_N_m, **contact.__dict__}
+        write_text_atomic(path, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    return contact
+
+
+@dataclass(frozen=True)
+class PointTask:
+    """Everything a worker needs for one point (picklable: sent to worker processes)."""
+
+    index: int
+    point: Point
+    design: object
+    case_name: str
+    case: object  # the point's case (speed, torque, duration applied)
+    runs: tuple[tuple[str, tuple[tuple[str, object], ...]], ...]  # (solver, sorted options)
+    cache_dir: Path | None
+    settle_s: float
+
+
+@dataclass
+class PointResult:
+    """What a worker returns: the point's rows and, per solver, how its result was obtained."""
+
+    index: int
+    rows: list[dict[str, object]]
+    runs: list[dict[str, object]] = field(default_factory=list)
+
+
+def run_point(task: PointTask) -> PointResult:
+    """Run (or load) every solver of one point, solve its statics and compute its rows (a worker's job)."""
+    from comparison.cmd_compare import run_or_load
+    from comparison.statics import solve_statics
+
+    results, info = {}, []
+    for solver, options in task.runs:
+        opts = dict(options)
+        if solver == "mbsim" and "contact" not in opts:
+            opts["contact"] = contact_for_torque(task.design, task.case, cache_dir=task.cache_dir)
+        try:
+            ds, cached = run_or_load(solver, task.design, task.case, task.case_name, cache_dir=task.cache_dir,
+                                     progress=False, options=opts)
+        except SolverError as exc:
+            raise SolverError(f"point {task.point.rpm:g} r/min, {task.point.load_torque_N_m:g} N m, {solver}: "
+                              f"{exc}") from None
+        results[solver] = ds
+        info.append({"input_speed_rpm": task.point.rpm, "load_torque_N_m": task.point.load_torque_N_m,
+                     "solver": solver, "from_cache": bool(cached), "simulated_s": float(task.case.duration_s),
+                     "solver_wall_time_s": float(ds.attrs.get("wall_time_s", float("nan")))})
+    statics = solve_statics(task.design, task.case)
+    rows = point_rows(task.design, task.point, results, statics, settle_s=task.settle_s)
+    return PointResult(index=task.index, rows=rows, runs=info)
+
+
+def run_sweep(tasks: Sequence[PointTask], *, jobs: int = 1,
+              on_point: Callable[[PointResult], None] | None = None) -> list[PointResult]:
+    """Run ``tasks``, ``jobs`` at a time (``jobs == 1``: in this process; more: worker processes started by
+    ``spawn``, so that no thread state of this process is forked). Results in task order, whatever ``jobs``;
+    ``on_point`` is called as each point finishes (the progress bar). The first failing point stops the sweep
+    (points not started are cancelled) and its exception propagates."""
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
+        raise DesignError(f"--jobs: {jobs!r} is not allowed; an integer >= 1")
+    done: dict[int, PointResult] = {}
+    if jobs == 1 or len(tasks) <= 1:
+        for task in tasks:
+            res = run_point(task)
+            done[task.index] = res
+            if on_point is not None:
+                on_point(res)
+    else:
+        import multiprocessing
+        from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx) as pool:
+            futures = {pool.submit(run_point, task): task for task in tasks}
+            pending = set(futures)
+            try:
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
+                    for fut in finished:
+                        res = fut.result()  # re-raises a worker's exception
+                        done[res.index] = res
+                        if on_point is not None:
+                            on_point(res)
+            except BaseException:
+                for fut in pending:
+                    fut.cancel()
+                raise
+    return [done[t.index] for t in tasks]
+
+
+def prepare_contacts(design, tasks: Sequence[PointTask], *, jobs: int = 1) -> list[PointTask]:
+    """Calibrate the MuJoCo contact once per distinct load torque (in parallel when ``jobs`` > 1) and put it in
+    the mbsim options of every task; tasks without mbsim are returned unchanged. The calibration does not depend
+    on the speed, so points of one torque share it."""
+    import dataclasses
+
+    need = {}
+    for t in tasks:
+        if any(s == "mbsim" for s, _ in t.runs):
+            need.setdefault(round(t.point.load_torque_N_m, 6), t)
+    if not need:
+        return list(tasks)
+    keys = list(need)
+    args = [(design, need[k].case, need[k].cache_dir) for k in keys]
+    if jobs == 1 or len(keys) == 1:
+        contacts = [_contact_job(a) for a in args]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(jobs, len(keys)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            contacts = list(pool.map(_contact_job, args))
+    by_torque = dict(zip(keys, contacts, strict=True))
+    out = []
+    for t in tasks:
+        runs = tuple((s, tuple(sorted((*o, ("contact", by_torque[round(t.point.load_torque_N_m, 6)]))))
+                      if s == "mbsim" else o) for s, o in t.runs)
+        out.append(dataclasses.replace(t, runs=runs))
+    return out
+
+
+def _contact_job(args):
+    design, case, cache_dir = args
+    return contact_for_torque(design, case, cache_dir=cache_dir)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Figures (pure functions of the rows)
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _plate_mean(row: dict, prefix: str, suffix: str) -> float:
+    values = [v for k, v in row.items() if k.startswith(prefix) and k.endswith(suffix)]
+    return float(sum(values) / len(values)) if values else float("nan")
+
+
+_STYLE = {"lumped": dict(marker="o", linestyle="-"), "mbsim": dict(marker="s", linestyle="--"),
+          "statics": dict(marker="x", linestyle=":")}
+
+
+def _series(rows, *, group: str, x: str, y: Callable[[dict], float], solver: str | None):
+    """{group value: (xs, ys)} sorted by x, for one solver's rows (``solver`` None: one row per point)."""
+    out: dict[float, list[tuple[float, float]]] = {}
+    seen = set()
+    for r in rows:
+        if solver is not None and r["solver"] != solver:
+            continue
+        key = (r["input_speed_rpm"], r["load_torque_N_m"])
+        if solver is None:
+            if key in seen:
+                continue
+            seen.add(key)
+        out.setdefault(r[group], []).append((r[x], y(r)))
+    return {g: tuple(zip(*sorted(v), strict=True)) for g, v in sorted(out.items())}
+
+
+def _figure(rows, *, group: str, group_label: str, x: str, xlabel: str, ylabel: str, title: str,
+            value: Callable[[dict], float], statics_value: Callable[[dict], float] | None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    groups = sorted({r[group] for r in rows})
+    colors = {g: f"C{j % 10}" for j, g in enumerate(groups)}
+    for solver in [s for s in SOLVERS if any(r["solver"] == s for r in rows)]:
+        for g, (xs, ys) in _series(rows, group=group, x=x, y=value, solver=solver).items():
+            ax.plot(xs, ys, color=colors[g], label=f"{solver}, {group_label(g)}", **_STYLE[solver])
+    if statics_value is not None:
+        for g, (xs, ys) in _series(rows, group=group, x=x, y=statics_value, solver=None).items():
+            ax.plot(xs, ys, color=colors[g], label=f"statics, {group_label(g)}", **_STYLE["statics"])
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def plot_mean_force(rows):
+    """Mean mesh force (average over the plates) against load torque: a line per speed, per solver and statics."""
+    return _figure(rows, group="input_speed_rpm", group_label=lambda g: f"{g:g} r/min", x="load_torque_N_m",
+                   xlabel="load torque [N m]", ylabel="mean mesh force per plate [N]",
+                   title="Mean mesh force (plate average)",
+                   value=lambda r: _plate_mean(r, "mesh_force_mean_", "_N"),
+                   statics_value=lambda r: _plate_mean(r, "statics_mesh_force_mean_", "_N"))
+
+
+def plot_force_rms(rows):
+    """RMS of the varying part of the mesh force (plate average) against speed: a line per torque and solver;
+    the statics' line is its crank-angle variation only."""
+    return _figure(rows, group="load_torque_N_m", group_label=lambda g: f"{g:g} N m", x="input_speed_rpm",
+                   xlabel="input speed [r/min]", ylabel="RMS of the varying mesh force [N]",
+                   title="Mesh-force variation (plate average; statics: crank-angle part only)",
+                   value=lambda r: _plate_mean(r, "mesh_force_rms_varying_", "_N"),
+                   statics_value=lambda r: _plate_mean(r, "statics_mesh_force_rms_varying_", "_N"))
+
+
+def plot_output_ripple(rows):
+    """RMS output-speed ripple against speed: a line per torque and solver."""
+    return _figure(rows, group="load_torque_N_m", group_label=lambda g: f"{g:g} N m", x="input_speed_rpm",
+                   xlabel="input speed [r/min]", ylabel="output speed ripple RMS [rad/s]",
+                   title="Output-speed ripple", value=lambda r: r["output_speed_ripple_rms_rad_per_s"],
+                   statics_value=None)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Files
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _clean(v):
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    return v
+
+
+def csv_text(rows, cols: Sequence[str]) -> str:
+    """The table as CSV: floats at full precision (``repr``), NaN as an empty cell."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow(["" if isinstance(r[c], float) and not math.isfinite(r[c]) else
+                    (repr(r[c]) if isinstance(r[c], float) else r[c]) for c in cols])
+    return buf.getvalue()
+
+
+def sweep_document(rows, *, design, meta: dict, runs: list[dict]) -> dict:
+    """The content of ``sweep.json``: schema, design, the sweep's options, column descriptions, rows, runs."""
+    from comparison.report import design_hash
+    from reducer.results import suite_version
+
+    return _clean({
+        "schema": SCHEMA_VERSION,
+        "suite_version": suite_version(),
+        "design": design.name,
+        "design_sha256": design_hash(design),
+        **meta,
+        "columns": dict(columns(design)),
+        "rows": rows,
+        "runs": runs,
+    })
+
+
+def write_outputs(out: Path, rows, *, design, meta: dict, runs: list[dict]) -> dict[str, Path]:
+    """Write the figures, ``sweep.csv`` and (last) ``sweep.json`` into ``out``, each atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from reducer.io import write_bytes_atomic, write_text_atomic
+
+    out = Path(out)
+    paths = {}
+    for name, fn in zip(FIGURES, (plot_mean_force, plot_force_rms, plot_output_ripple), strict=True):
+        fig = fn(rows)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=100)
+        plt.close(fig)
+        paths[name] = write_bytes_atomic(out / name, buf.getvalue())
+    paths["sweep.csv"] = write_text_atomic(out / "sweep.csv", csv_text(rows, [c for c, _ in columns(design)]))
+    doc = sweep_document(rows, design=design, meta=meta, runs=runs)
+    paths["sweep.json"] = write_text_atomic(out / "sweep.json", json.dumps(doc, indent=2) + "\n")
+    return paths
+
+
+def load_rows(path: Path) -> list[dict]:
+    """The rows of a ``sweep.json`` (null back to NaN), e.g. to redraw its figures."""
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    if doc.get("schema") != SCHEMA_VERSION:
+        raise DesignError(f"sweep file {str(path)!r}: schema {doc.get('schema')!r}; expected {SCHEMA_VERSION!r}")
+    return [{k: (float("nan") if v is None else v) for k, v in r.items()} for r in doc["rows"]]

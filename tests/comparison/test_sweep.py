@@ -1,0 +1,172 @@
+"""``threering sweep``: physics of the swept table, files, parallel = serial, cache, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from comparison import sweep as S
+from comparison.cli import build_parser, main
+from reducer.gears import InternalPair
+from reducer.kinematics import speed_ratio
+from reducer.units import rpm_to_rad_per_s
+
+RPMS = (120.0, 360.0)
+TORQUES = (550.0, 1100.0)
+LUMPED_ARGS = ["sweep", "--rpm", "120,360", "--torque", "550,1100", "--solvers", "lumped"]
+TOL = 1e-3  # the brief's bound; the lumped model meets it by 1e-6, MuJoCo planar by 3e-4 (docs/sweeps.md)
+
+
+def _csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def lumped_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "lumped"
+    assert main([*LUMPED_ARGS, "--out", str(out)]) == 0
+    return out
+
+
+def _closed_form(design, torque):
+    return torque / (design.layout.n_plates * InternalPair.from_design(design).base_radius1)
+
+
+def test_mean_mesh_force_is_the_closed_form_and_linear_in_torque(lumped_sweep, design):
+    rows = S.load_rows(lumped_sweep / "sweep.json")
+    assert len(rows) == len(RPMS) * len(TORQUES)
+    plates = [f"n{i + 1}" for i in range(design.layout.n_plates)]
+    by_point = {(r["input_speed_rpm"], r["load_torque_N_m"]): r for r in rows}
+    assert set(by_point) == {(r, t) for r in RPMS for t in TORQUES}
+    for (_rpm, torque), r in by_point.items():
+        f0 = _closed_form(design, torque)
+        for p in plates:
+            assert abs(r[f"mesh_force_mean_{p}_N"] - f0) <= TOL * f0, (r, p)
+            # the statics holds T / (N r_b1) exactly (torque balance and cyclic symmetry, a direct solve)
+            assert abs(r[f"statics_mesh_force_mean_{p}_N"] - f0) <= 1e-9 * f0
+    for rpm in RPMS:
+        lo, hi = by_point[(rpm, TORQUES[0])], by_point[(rpm, TORQUES[1])]
+        for p in plates:
+            ratio = hi[f"mesh_force_mean_{p}_N"] / lo[f"mesh_force_mean_{p}_N"]
+            assert abs(ratio - TORQUES[1] / TORQUES[0]) <= TOL * TORQUES[1] / TORQUES[0]
+
+
+def test_mean_output_speed_is_the_kinematic_ratio_times_the_input(lumped_sweep, design):
+    for r in S.load_rows(lumped_sweep / "sweep.json"):
+        expected = speed_ratio(design) * rpm_to_rad_per_s(r["input_speed_rpm"])
+        assert abs(r["output_speed_mean_rad_per_s"] - expected) <= TOL * abs(expected), r
+        assert r["kinematic_output_speed_rad_per_s"] == pytest.approx(expected, rel=1e-12)
+        assert r["window_crank_revolutions"] == 1  # the short run holds one revolution at every speed
+
+
+def test_files_are_written_and_complete(lumped_sweep, design):
+    names = {p.name for p in lumped_sweep.iterdir()}
+    assert {"sweep.csv", "sweep.json", *S.FIGURES, "cache"} <= names
+    assert not [n for n in names if n.endswith(".part")]
+    for fig in S.FIGURES:
+        assert (lumped_sweep / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = _csv(lumped_sweep / "sweep.csv")
+    cols = [c for c, _ in S.columns(design)]
+    assert list(table[0]) == cols
+    assert all(all(v != "" for v in row.values()) for row in table)  # one revolution: every statistic exists
+    doc = json.loads((lumped_sweep / "sweep.json").read_text())
+    assert doc["schema"] == S.SCHEMA_VERSION and doc["design"] == design.name
+    assert doc["solvers"] == ["lumped"] and doc["lumped_support_crank"] == "free"
+    assert list(doc["columns"]) == cols
+    assert len(doc["rows"]) == len(table) == len(RPMS) * len(TORQUES)
+    for row_csv, row_json in zip(table, doc["rows"], strict=True):  # the CSV holds the JSON's values exactly
+        for c in cols:
+            v = row_json[c]
+            assert (row_csv[c] == v) if isinstance(v, str) else (float(row_csv[c]) == v), c
+    assert len(list((lumped_sweep / "cache").glob("lumped-*.nc"))) == len(RPMS) * len(TORQUES)
+
+
+def test_a_rerun_hits_the_cache_and_gives_the_same_table(lumped_sweep, capsys):
+    before = (lumped_sweep / "sweep.csv").read_text()
+    assert main([*LUMPED_ARGS, "--out", str(lumped_sweep), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["runs_from_cache"] == len(RPMS) * len(TORQUES) and summary["runs_computed"] == 0
+    assert (lumped_sweep / "sweep.csv").read_text() == before
+
+
+def test_two_jobs_give_the_same_table_as_one(lumped_sweep, tmp_path):
+    out = tmp_path / "jobs2"
+    assert main([*LUMPED_ARGS, "--out", str(out), "--jobs", "2", "--no-cache"]) == 0
+    assert not (out / "cache").exists()
+    assert (out / "sweep.csv").read_text() == (lumped_sweep / "sweep.csv").read_text()
+
+
+def test_mbsim_planar_point_and_rows_independent_of_the_other_solver(lumped_sweep, design, tmp_path):
+    """One MuJoCo point (planar contact, the sweep default; 1100 N m has a committed calibration): the same
+    closed form and kinematic ratio; its lumped row equals the lumped-only sweep's row."""
+    out = tmp_path / "both"
+    assert main(["sweep", "--rpm", "360", "--torque", "1100", "--out", str(out)]) == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["solvers"] == ["lumped", "mbsim"] and doc["mbsim_contact"] == "planar"
+    rows = {r["solver"]: r for r in S.load_rows(out / "sweep.json")}
+    f0 = _closed_form(design, 1100.0)
+    mb = rows["mbsim"]
+    for i in range(design.layout.n_plates):
+        assert abs(mb[f"mesh_force_mean_n{i + 1}_N"] - f0) <= TOL * f0
+    expected = speed_ratio(design) * rpm_to_rad_per_s(360.0)
+    assert abs(mb["output_speed_mean_rad_per_s"] - expected) <= TOL * abs(expected)
+    assert mb["window_crank_revolutions"] == 1
+    alone = next(r for r in S.load_rows(lumped_sweep / "sweep.json")
+                 if (r["input_speed_rpm"], r["load_torque_N_m"]) == (360.0, 1100.0))
+    assert rows["lumped"] == alone
+    assert len(list((out / "cache").glob("contact-*.json"))) == 1
+    assert len(list((out / "cache").glob("mbsim-*.nc"))) == 1
+
+
+@pytest.mark.parametrize(("argv", "option"), [
+    (["--rpm", "", "--torque", "550"], "--rpm"),
+    (["--rpm", "fast", "--torque", "550"], "--rpm"),
+    (["--rpm=-120", "--torque", "550"], "--rpm"),
+    (["--rpm", "0", "--torque", "550"], "--rpm"),
+    (["--rpm", "120,120", "--torque", "550"], "--rpm"),
+    (["--rpm", "120", "--torque=-550"], "--torque"),
+    (["--rpm", "120", "--torque", "550,,1100"], "--torque"),
+    (["--rpm", "120", "--torque", "nan"], "--torque"),
+    (["--rpm", "120", "--torque", "550", "--solvers", "adams"], "--solvers"),
+    (["--rpm", "120", "--torque", "550", "--solvers", ""], "--solvers"),
+    (["--rpm", "120", "--torque", "550", "--jobs", "0"], "--jobs"),
+    (["--rpm", "120", "--torque", "550", "--settle=-1"], "--settle"),
+    (["--rpm", "120", "--torque", "550", "--duration", "0"], "--duration"),
+])
+def test_bad_options_exit_2_naming_the_option(argv, option, tmp_path, capsys):
+    out = tmp_path / "bad"
+    assert main(["sweep", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"threering sweep: error: {option}:" in err and "allowed" in err, err
+    assert not out.exists()  # refused before anything ran
+
+
+def test_defaults_planar_contact_and_one_job():
+    args = build_parser().parse_args(["sweep", "--rpm", "120", "--torque", "550", "--out", "x"])
+    assert args.mbsim_contact == "planar" and args.jobs == 1 and args.solvers == "lumped,mbsim"
+    assert args.lumped_support_crank == "free"
+
+
+def test_short_duration_holds_one_revolution_at_the_point_speed(design):
+    case = design.case("vp360")
+    for rpm in (60.0, 120.0, 720.0):
+        pt = S.grid([rpm], [550.0])[0]
+        c = S.point_case(case, pt, settle_s=0.02)
+        assert c.input_speed_rad_per_s == rpm_to_rad_per_s(rpm) and c.load_torque_N_m == 550.0
+        revolutions = (c.duration_s - c.ramp_time_s - 0.02) * c.input_speed_rad_per_s / (2 * 3.141592653589793)
+        assert revolutions == pytest.approx(1.05, rel=1e-12)
+    assert S.point_case(case, pt, settle_s=0.02, full=True).duration_s == case.duration_s
+
+
+def test_figures_draw_from_the_rows(lumped_sweep):
+    rows = S.load_rows(lumped_sweep / "sweep.json")
+    fig = S.plot_mean_force(rows)
+    assert len(fig.axes[0].lines) == 2 * len(RPMS)  # lumped and statics per speed
+    fig = S.plot_output_ripple(rows)
+    assert len(fig.axes[0].lines) == len(TORQUES)
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
