@@ -65,6 +65,7 @@ TOLERANCES: dict[str, Tolerance] = {
     "load_sharing.max": Tolerance(atol=0.05),
     "mesh_torque.total_mean": Tolerance(rtol=0.01),
     "bearing.mean_load": Tolerance(rtol=0.05),
+    "support_crank.mean_deviation": Tolerance(rtol=0.02),
 }
 
 
@@ -267,6 +268,9 @@ def solver_statistics(ds, design, window: Window, *, harmonics: int = DEFAULT_HA
     torque = resample(ds, "mesh_torque", t)
     if torque is not None:
         out["mesh_torque.total_mean"] = float(-np.mean(torque.sum(axis=1)))
+    if "support_crank_angle" in ds:
+        out["support_crank.mean_deviation"] = float(np.mean(resample(ds, "support_crank_angle", t)
+                                                            - resample(ds, "crank_angle", t)))
     if "bearing_force" in ds:
         labels = [str(b) for b in ds["bearing"].values]
         bf = resample(ds, "bearing_force", t)  # (n, bearing, 2)
@@ -292,6 +296,7 @@ def statics_statistics(statics, design) -> dict[str, float]:
             out[f"mesh_force.phase.{p}"] = float(expected)
     out["load_sharing.max"] = float(statics.load_sharing.max())
     out["mesh_torque.total_mean"] = float(statics.load_torque)
+    out["support_crank.mean_deviation"] = float(np.mean(statics.displacement[:, -1]))  # theta_s (0 when held)
     for label, value in statics.mean_bearing_load().items():
         out[f"bearing.mean_load.{label}"] = value
     return out
@@ -350,6 +355,7 @@ DESCRIPTIONS = {
     "load_sharing.max": ("largest load-sharing ratio over plates and window", "1"),
     "mesh_torque.total_mean": ("mean driving torque of all meshes on the output (statics column: the load)", "N m"),
     "bearing.mean_load": ("mean magnitude of the bearing force", "N"),
+    "support_crank.mean_deviation": ("mean angle of the support crank behind the input crank", "rad"),
 }
 
 
@@ -387,6 +393,11 @@ def _notes(design) -> dict[str, str]:
             "the statics has no dynamic bearing load."
         ),
         "load_sharing.mean": "the statics share varies with crank angle only when the support crank is free.",
+        "support_crank.mean_deviation": (
+            "the free support crank lags the input crank by the plates' bearing and mesh compliances under the "
+            "load (a static quantity, judged like the mean mesh force); zero where the support crank is held "
+            "(statics_held, lumped_prescribed)."
+        ),
     }
 
 

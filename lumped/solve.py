@@ -497,8 +497,10 @@ def run(
     normals = kin.mesh_normals(design, theta_c) if p.n_plates == design.layout.n_plates else None
     if normals is None:
         raise DesignError("params.n_plates must equal design.layout.n_plates")
+    support = theta_c + q[:, n_dof - 1] if p.support_free else theta_c  # phi_s is the last coordinate
     variables = {
         "crank_angle": theta_c,
+        "support_crank_angle": support,
         "input_speed": omega,
         "output_angle": kin.nominal_output_angle(design, theta_c) + q[:, 2],
         "output_speed": p.ratio * omega + v[:, 2],

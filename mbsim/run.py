@@ -315,6 +315,7 @@ class Prototype:
                 bearing[1 + 2 * i + k] = [c * fx - s * fy, s * fx + c * fy]
         return {
             "crank_angle": theta_c,
+            "support_crank_angle": support,
             "input_speed": omega_c,
             "output_angle": float(qpos[qadr["output"]]),
             "output_speed": float(qvel[dadr["output"]]),

@@ -28,6 +28,7 @@ from reducer.io import atomic_path
 # name -> (dims, units, long name). "required" variables must be present in every result.
 SCHEMA: dict[str, tuple[tuple[str, ...], str, str]] = {
     "crank_angle": (("time",), "rad", "input crank angle theta_c"),
+    "support_crank_angle": (("time",), "rad", "support crank angle (equal to theta_c when it is prescribed)"),
     "input_speed": (("time",), "rad/s", "input crank angular velocity"),
     "output_angle": (("time",), "rad", "output shaft angle (absolute: nominal plus vibration)"),
     "output_speed": (("time",), "rad/s", "output shaft angular velocity (absolute)"),

@@ -154,3 +154,30 @@ def test_gravity_is_carried_by_the_bearings(design, case):
     np.testing.assert_allclose(total_y, weight, rtol=1e-9)
     rb1 = InternalPair.from_design(design).base_radius1
     np.testing.assert_allclose(rb1 * s.mesh_force.sum(axis=1), case.load_torque_N_m, rtol=RTOL)
+
+
+def test_support_crank_lag_is_the_solvers_mean_lag(design):
+    """The free support crank lags the input crank under load by a static angle: the statics' theta_s equals
+    the steady mean of ``support_crank_angle - crank_angle`` of the lumped free model within 1e-3 and of the
+    MuJoCo prototype (planar contact) within 1% (measured 2026-12-14: 2e-5 and 3.2e-3); with the support
+    crank prescribed the lag is zero. The lag is far from zero (0.013 rad for the shipped design)."""
+    from comparison import metrics, regress
+    from lumped.solve import run as lumped_run
+    from mbsim.run import run as mbsim_run
+
+    _, case = regress.SHORT_RUNS["mbsim"].apply(design)
+    lag = float(np.mean(solve_statics(design, case).displacement[:, -1]))
+    assert abs(lag) > 1e-3
+    free = lumped_run(design, case, case_name="s", support_crank="free")
+    held = lumped_run(design, case, case_name="s")
+    proto = mbsim_run(design, case, case_name="s", contact_model="planar")
+    window = metrics.steady_window([free, proto], design)
+
+    def mean_lag(ds):
+        return metrics.solver_statistics(ds, design, window)["support_crank.mean_deviation"]
+
+    assert mean_lag(free) == pytest.approx(lag, rel=1e-3)
+    assert mean_lag(proto) == pytest.approx(lag, rel=0.01)
+    assert mean_lag(held) == 0.0
+    assert metrics.statics_statistics(solve_statics(design, case, support_crank="fixed"), design)[
+        "support_crank.mean_deviation"] == pytest.approx(0.0, abs=1e-15)
