@@ -98,11 +98,14 @@ def run(args: argparse.Namespace) -> int:
     print(f"threering sweep: {len(points)} point(s) x {len(solvers)} solver(s) ({', '.join(solvers)}), "
           f"{args.jobs} job(s), output in {out}", file=sys.stderr)
     if "mbsim" in solvers:
-        print(f"threering sweep: MuJoCo contact '{args.mbsim_contact}'; calibrating it once per load torque "
-              "(the committed calibration where it matches, else about 10 s each; cached)", file=sys.stderr)
-        tasks = S.prepare_contacts(design, tasks, jobs=args.jobs)
+        print(f"threering sweep: MuJoCo contact '{args.mbsim_contact}', calibrated once per load torque (the "
+              "committed calibration where it matches, else about 10 s of static runs; kept in the cache)",
+              file=sys.stderr)
     with tqdm(total=len(tasks), unit="point", desc="sweep", file=sys.stderr) as bar:
-        results = S.run_sweep(tasks, jobs=args.jobs, on_point=lambda _res: bar.update(1))
+        results = S.run_sweep(
+            tasks, jobs=args.jobs, on_point=lambda _res: bar.update(1),
+            on_calibration=lambda t: bar.write(f"threering sweep: calibrating the MuJoCo contact at {t:g} N m",
+                                               file=sys.stderr))
     rows = [r for res in results for r in res.rows]
     run_info = [r for res in results for r in res.runs]
     wall = time.perf_counter() - t0

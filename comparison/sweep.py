@@ -14,8 +14,8 @@ own steady window, so that a row does not depend on which other solvers ran. One
 
 The MuJoCo contact is calibrated per load torque (:func:`mbsim.calibrate.contact_for`: the committed calibration
 when its fingerprint matches, otherwise a few static runs, about 10 s). A sweep calibrates each distinct torque
-once (:func:`contact_for_torque`, cached as ``contact-<fingerprint>.json`` in the cache directory) and passes the
-contact to every run at that torque.
+that needs it once (:func:`calibrate_contact`, kept as ``contact-<fingerprint>.json`` in the cache directory,
+:func:`known_contact`) and passes the contact to every run at that torque (so it is part of the run's cache key).
 
 Points run in parallel in worker processes (:func:`run_sweep`, ``jobs``); each run is deterministic and
 independent of the others and rows are ordered by the grid, so the table does not depend on ``jobs``.
@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from reducer.errors import DesignError, SolverError
+from reducer.errors import DesignError, ThreeRingError
 from reducer.units import rpm_to_rad_per_s
 
 log = logging.getLogger(__name__)
@@ -221,20 +221,37 @@ def point_rows(design, point: Point, results: dict, statics, *, settle_s: float)
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def contact_for_torque(design, case, *, cache_dir: Path | None):
-    """The calibrated MuJoCo contact at ``case``'s load (:func:`mbsim.calibrate.contact_for`), kept in
-    ``cache_dir/contact-<fingerprint>.json`` so that each torque is calibrated once per sweep directory."""
+def _contact_path(design, case, cache_dir: Path | None) -> Path | None:
+    from mbsim import calibrate
+
+    return None if cache_dir is None else Path(cache_dir) / f"contact-{calibrate.fingerprint(design, case)}.json"
+
+
+def known_contact(design, case, *, cache_dir: Path | None):
+    """The MuJoCo contact at ``case``'s load when it needs no calibration run: from the sweep's cache file
+    ``contact-<fingerprint>.json`` or the design's committed calibration (:func:`mbsim.calibrate.contact_for`
+    when its fingerprint matches); None when it must be calibrated."""
     from mbsim import calibrate
     from mbsim.builder import ContactParams
+
+    path = _contact_path(design, case, cache_dir)
+    if path is not None and path.is_file():
+        fields = json.loads(path.read_text(encoding="utf-8"))
+        return ContactParams(**{k: v for k, v in fields.items() if k != "load_torque_N_m"})
+    doc = calibrate.read_calibration(design)
+    if doc is not None and doc.get("fingerprint") == calibrate.fingerprint(design, case):
+        return calibrate.contact_for(design, case)
+    return None
+
+
+def calibrate_contact(design, case, *, cache_dir: Path | None):
+    """Calibrate the MuJoCo contact at ``case``'s load (:func:`mbsim.calibrate.contact_for`, a few static runs,
+    about 10 s) and keep it in ``cache_dir/contact-<fingerprint>.json`` (atomically) when a cache is used."""
+    from mbsim import calibrate
     from reducer.io import write_text_atomic
 
-    path = None
-    if cache_dir is not None:
-        path = Path(cache_dir) / f"contact-{calibrate.fingerprint(design, case)}.json"
-        if path.is_file():
-            fields = json.loads(path.read_text(encoding="utf-8"))
-            return ContactParams(**{k: v for k, v in fields.items() if k != "load_torque_N_m"})
     contact = calibrate.contact_for(design, case)
+    path = _contact_path(design, case, cache_dir)
     if path is not None:
         doc = {"load_torque_N_m": case.load_torque_N_m, **contact.__dict__}
         write_text_atomic(path, json.dumps(doc, indent=2, sort_keys=True) + "\n")
@@ -254,6 +271,18 @@ class PointTask:
     cache_dir: Path | None
     settle_s: float
 
+    @property
+    def needs_contact(self) -> bool:
+        """An mbsim run without its calibrated contact in the options."""
+        return any(s == "mbsim" and "contact" not in dict(o) for s, o in self.runs)
+
+    def with_contact(self, contact) -> PointTask:
+        import dataclasses
+
+        runs = tuple((s, tuple(sorted((*o, ("contact", contact)))) if s == "mbsim" and "contact" not in dict(o)
+                      else o) for s, o in self.runs)
+        return dataclasses.replace(self, runs=runs)
+
 
 @dataclass
 class PointResult:
@@ -269,99 +298,114 @@ def run_point(task: PointTask) -> PointResult:
     from comparison.cmd_compare import run_or_load
     from comparison.statics import solve_statics
 
+    if task.needs_contact:
+        contact = known_contact(task.design, task.case, cache_dir=task.cache_dir)
+        if contact is None:
+            contact = calibrate_contact(task.design, task.case, cache_dir=task.cache_dir)
+        task = task.with_contact(contact)
     results, info = {}, []
+    where = f"point {task.point.rpm:g} r/min, {task.point.load_torque_N_m:g} N m"
     for solver, options in task.runs:
-        opts = dict(options)
-        if solver == "mbsim" and "contact" not in opts:
-            opts["contact"] = contact_for_torque(task.design, task.case, cache_dir=task.cache_dir)
         try:
             ds, cached = run_or_load(solver, task.design, task.case, task.case_name, cache_dir=task.cache_dir,
-                                     progress=False, options=opts)
-        except SolverError as exc:
-            raise SolverError(f"point {task.point.rpm:g} r/min, {task.point.load_torque_N_m:g} N m, {solver}: "
-                              f"{exc}") from None
+                                     progress=False, options=dict(options))
+        except ThreeRingError as exc:
+            raise type(exc)(f"{where}, {solver}: {exc}") from None
         results[solver] = ds
         info.append({"input_speed_rpm": task.point.rpm, "load_torque_N_m": task.point.load_torque_N_m,
                      "solver": solver, "from_cache": bool(cached), "simulated_s": float(task.case.duration_s),
                      "solver_wall_time_s": float(ds.attrs.get("wall_time_s", float("nan")))})
-    statics = solve_statics(task.design, task.case)
-    rows = point_rows(task.design, task.point, results, statics, settle_s=task.settle_s)
+    try:
+        statics = solve_statics(task.design, task.case)
+        rows = point_rows(task.design, task.point, results, statics, settle_s=task.settle_s)
+    except ThreeRingError as exc:
+        raise type(exc)(f"{where}: {exc}") from None
     return PointResult(index=task.index, rows=rows, runs=info)
 
 
-def run_sweep(tasks: Sequence[PointTask], *, jobs: int = 1,
-              on_point: Callable[[PointResult], None] | None = None) -> list[PointResult]:
-    """Run ``tasks``, ``jobs`` at a time (``jobs == 1``: in this process; more: worker processes started by
-    ``spawn``, so that no thread state of this process is forked). Results in task order, whatever ``jobs``;
-    ``on_point`` is called as each point finishes (the progress bar). The first failing point stops the sweep
-    (points not started are cancelled) and its exception propagates."""
+def _torque_key(task: PointTask) -> float:
+    return round(task.point.load_torque_N_m, 6)  # as mbsim.calibrate.fingerprint rounds the load
+
+
+def _calibration_job(args):
+    design, case, cache_dir = args
+    return calibrate_contact(design, case, cache_dir=cache_dir)
+
+
+def run_sweep(tasks: Sequence[PointTask], *, jobs: int = 1, on_point: Callable[[PointResult], None] | None = None,
+              on_calibration: Callable[[float], None] | None = None) -> list[PointResult]:
+    """Run ``tasks``, ``jobs`` at a time; results in task order, whatever ``jobs``.
+
+    ``jobs == 1``: in this process. More: worker processes started by ``spawn`` (so that no thread state of this
+    process is forked). The MuJoCo contact is calibrated once per load torque that has neither a sweep cache
+    file nor a committed calibration (:func:`known_contact`), as jobs of the same pool, submitted first; the
+    points of a torque wait for its calibration, the others start at once. ``on_calibration(torque)`` is called
+    before a calibration starts, ``on_point`` as each point finishes (the progress bar). The first failure stops
+    the sweep (jobs not started are cancelled) and its exception propagates.
+    """
     if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
         raise DesignError(f"--jobs: {jobs!r} is not allowed; an integer >= 1")
+    contacts: dict[float, object] = {}
+    to_calibrate: dict[float, PointTask] = {}
+    for t in tasks:
+        key = _torque_key(t)
+        if t.needs_contact and key not in contacts and key not in to_calibrate:
+            known = known_contact(t.design, t.case, cache_dir=t.cache_dir)
+            if known is None:
+                to_calibrate[key] = t
+            else:
+                contacts[key] = known
     done: dict[int, PointResult] = {}
-    if jobs == 1 or len(tasks) <= 1:
-        for task in tasks:
-            res = run_point(task)
-            done[task.index] = res
-            if on_point is not None:
-                on_point(res)
-    else:
-        import multiprocessing
-        from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx) as pool:
-            futures = {pool.submit(run_point, task): task for task in tasks}
-            pending = set(futures)
-            try:
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
-                    for fut in finished:
-                        res = fut.result()  # re-raises a worker's exception
-                        done[res.index] = res
-                        if on_point is not None:
-                            on_point(res)
-            except BaseException:
-                for fut in pending:
-                    fut.cancel()
-                raise
+    def finish(res: PointResult) -> None:
+        done[res.index] = res
+        if on_point is not None:
+            on_point(res)
+
+    if jobs == 1 or len(tasks) + len(to_calibrate) <= 1:
+        for t in tasks:
+            key = _torque_key(t)
+            if t.needs_contact:
+                if key not in contacts:
+                    if on_calibration is not None:
+                        on_calibration(t.point.load_torque_N_m)
+                    contacts[key] = calibrate_contact(t.design, t.case, cache_dir=t.cache_dir)
+                t = t.with_contact(contacts[key])
+            finish(run_point(t))
+        return [done[t.index] for t in tasks]
+
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    waiting = {key: [t for t in tasks if t.needs_contact and _torque_key(t) == key] for key in to_calibrate}
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks) + len(to_calibrate)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        pending = {}
+        for key, t in to_calibrate.items():
+            if on_calibration is not None:
+                on_calibration(t.point.load_torque_N_m)
+            pending[pool.submit(_calibration_job, (t.design, t.case, t.cache_dir))] = ("calibration", key)
+        for t in tasks:
+            if t.needs_contact and _torque_key(t) in to_calibrate:
+                continue
+            t = t.with_contact(contacts[_torque_key(t)]) if t.needs_contact else t
+            pending[pool.submit(run_point, t)] = ("point", t.index)
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    kind, key = pending.pop(fut)
+                    result = fut.result()  # re-raises a worker's exception
+                    if kind == "calibration":
+                        for t in waiting[key]:
+                            pending[pool.submit(run_point, t.with_contact(result))] = ("point", t.index)
+                    else:
+                        finish(result)
+        except BaseException:
+            for fut in pending:
+                fut.cancel()
+            raise
     return [done[t.index] for t in tasks]
-
-
-def prepare_contacts(design, tasks: Sequence[PointTask], *, jobs: int = 1) -> list[PointTask]:
-    """Calibrate the MuJoCo contact once per distinct load torque (in parallel when ``jobs`` > 1) and put it in
-    the mbsim options of every task; tasks without mbsim are returned unchanged. The calibration does not depend
-    on the speed, so points of one torque share it."""
-    import dataclasses
-
-    need = {}
-    for t in tasks:
-        if any(s == "mbsim" for s, _ in t.runs):
-            need.setdefault(round(t.point.load_torque_N_m, 6), t)
-    if not need:
-        return list(tasks)
-    keys = list(need)
-    args = [(design, need[k].case, need[k].cache_dir) for k in keys]
-    if jobs == 1 or len(keys) == 1:
-        contacts = [_contact_job(a) for a in args]
-    else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=min(jobs, len(keys)),
-                                 mp_context=multiprocessing.get_context("spawn")) as pool:
-            contacts = list(pool.map(_contact_job, args))
-    by_torque = dict(zip(keys, contacts, strict=True))
-    out = []
-    for t in tasks:
-        runs = tuple((s, tuple(sorted((*o, ("contact", by_torque[round(t.point.load_torque_N_m, 6)]))))
-                      if s == "mbsim" else o) for s, o in t.runs)
-        out.append(dataclasses.replace(t, runs=runs))
-    return out
-
-
-def _contact_job(args):
-    design, case, cache_dir = args
-    return contact_for_torque(design, case, cache_dir=cache_dir)
 
 
 # ---------------------------------------------------------------------------------------------------------------

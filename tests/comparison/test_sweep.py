@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import pytest
 
@@ -117,8 +118,29 @@ def test_mbsim_planar_point_and_rows_independent_of_the_other_solver(lumped_swee
     alone = next(r for r in S.load_rows(lumped_sweep / "sweep.json")
                  if (r["input_speed_rpm"], r["load_torque_N_m"]) == (360.0, 1100.0))
     assert rows["lumped"] == alone
-    assert len(list((out / "cache").glob("contact-*.json"))) == 1
+    assert not list((out / "cache").glob("contact-*.json"))  # 1100 N m: the committed calibration, no new one
     assert len(list((out / "cache").glob("mbsim-*.nc"))) == 1
+
+
+def test_the_contact_is_calibrated_once_per_torque_and_kept(design, tmp_path, monkeypatch):
+    """Two speeds at one torque share one calibration (the fake returns the committed contact; very short runs)."""
+    from mbsim import calibrate
+
+    committed = calibrate.contact_for(design, design.case("vp360"))
+    calls = []
+
+    def fake(design_, case, *, cache_dir):
+        calls.append(case.load_torque_N_m)
+        return committed
+
+    monkeypatch.setattr(S, "known_contact", lambda *a, **k: None)
+    monkeypatch.setattr(S, "calibrate_contact", fake)
+    out = tmp_path / "cal"
+    assert main(["sweep", "--rpm", "360,400", "--torque", "1000", "--solvers", "mbsim", "--duration", "0.05",
+                 "--out", str(out)]) == 0
+    assert calls == [1000.0]
+    runs = json.loads((out / "sweep.json").read_text())["runs"]
+    assert [r["from_cache"] for r in runs] == [False, False]
 
 
 @pytest.mark.parametrize(("argv", "option"), [
@@ -142,6 +164,18 @@ def test_bad_options_exit_2_naming_the_option(argv, option, tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"threering sweep: error: {option}:" in err and "allowed" in err, err
     assert not out.exists()  # refused before anything ran
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_failing_point_stops_the_sweep_with_exit_2_naming_it(jobs, tmp_path, capsys):
+    """0.03 s at 360 r/min leaves less than a mesh cycle after ramp + settle: the statistics refuse it."""
+    out = tmp_path / "short"
+    assert main([*LUMPED_ARGS[:2], "360,400", *LUMPED_ARGS[3:], "--duration", "0.03", "--jobs", jobs,
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    # the first point to fail (with two jobs, whichever of the two running ones fails first)
+    assert re.search(r"threering sweep: error: point (360|400) r/min, (550|1100) N m: run too short", err), err
+    assert not (out / "sweep.csv").exists() and not (out / "sweep.json").exists()
 
 
 def test_defaults_planar_contact_and_one_job():
