@@ -38,7 +38,8 @@ def register(subparsers) -> None:
     p.add_argument("--rpm", required=True, metavar="LIST",
                    help="comma-separated input crank speeds in r/min, each > 0 (e.g. 120,240,360)")
     p.add_argument("--torque", required=True, metavar="LIST",
-                   help="comma-separated load torques in N m, each >= 0 (e.g. 550,1100)")
+                   help="comma-separated load torques in N m, each >= 0 (> 0 with mbsim, whose contact is "
+                   "calibrated at the load; e.g. 550,1100)")
     p.add_argument("--solvers", default="lumped,mbsim", help="comma-separated: lumped, mbsim (default both)")
     p.add_argument("--mbsim-contact", choices=CONTACT_MODELS, default="planar",
                    help="MuJoCo tooth contact: planar (default for sweeps: mbsim.planar, about 4-5x faster than "
@@ -69,9 +70,11 @@ def run(args: argparse.Namespace) -> int:
     from reducer.errors import DesignError
 
     # validate everything before running anything
-    rpms = S.parse_values("--rpm", args.rpm, unit="r/min", positive=True, example="120,240,360")
-    torques = S.parse_values("--torque", args.torque, unit="N m", positive=False, example="550,1100")
     solvers = S.parse_solvers(args.solvers)
+    rpms = S.parse_values("--rpm", args.rpm, unit="r/min", positive=True, example="120,240,360")
+    # MuJoCo's contact is calibrated at the load (the secant mesh stiffness): a zero load has none
+    torques = S.parse_values("--torque", args.torque, unit="N m", positive="mbsim" in solvers, example="550,1100",
+                             reason="with mbsim: its contact is calibrated at the load" if "mbsim" in solvers else "")
     if isinstance(args.jobs, bool) or not isinstance(args.jobs, int) or args.jobs < 1:
         raise DesignError(f"--jobs: {args.jobs!r} is not allowed; an integer >= 1")
     settle = metrics.DEFAULT_SETTLE_S if args.settle is None else args.settle
@@ -101,11 +104,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"threering sweep: MuJoCo contact '{args.mbsim_contact}', calibrated once per load torque (the "
               "committed calibration where it matches, else about 10 s of static runs; kept in the cache)",
               file=sys.stderr)
+    calibrated: list[float] = []
+
     with tqdm(total=len(tasks), unit="point", desc="sweep", file=sys.stderr) as bar:
-        results = S.run_sweep(
-            tasks, jobs=args.jobs, on_point=lambda _res: bar.update(1),
-            on_calibration=lambda t: bar.write(f"threering sweep: calibrating the MuJoCo contact at {t:g} N m",
-                                               file=sys.stderr))
+        def calibrating(torque: float) -> None:
+            calibrated.append(torque)
+            bar.write(f"threering sweep: calibrating the MuJoCo contact at {torque:g} N m", file=sys.stderr)
+
+        results = S.run_sweep(tasks, jobs=args.jobs, on_point=lambda _res: bar.update(1), on_calibration=calibrating)
     rows = [r for res in results for r in res.rows]
     run_info = [r for res in results for r in res.runs]
     wall = time.perf_counter() - t0
@@ -130,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
         "rows": len(rows),
         "runs_computed": len(run_info) - cached,
         "runs_from_cache": cached,
+        "contact_calibrations_N_m": calibrated,
         "jobs": args.jobs,
         "wall_time_s": wall,
         "max_relative_error_mean_mesh_force_vs_closed_form": _max_rel(
@@ -142,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_text_table(rows, S.plate_labels(design)))
         print(f"{len(rows)} row(s): {cached} run(s) from the cache, {len(run_info) - cached} computed, "
-              f"{wall:.1f} s wall")
+              f"{len(calibrated)} contact calibration(s), {wall:.1f} s wall")
         print(f"table: {paths['sweep.csv'].resolve()}")
     return 0
 

@@ -50,12 +50,13 @@ FIGURES = ("mean_mesh_force.png", "mesh_force_rms.png", "output_speed_ripple.png
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def parse_values(option: str, text: str, *, unit: str, positive: bool, example: str = "") -> tuple[float, ...]:
+def parse_values(option: str, text: str, *, unit: str, positive: bool, example: str = "",
+                 reason: str = "") -> tuple[float, ...]:
     """Comma-separated numbers of command-line option ``option`` (in ``unit``), distinct, finite and > 0
     (``positive``) or >= 0. Raises :class:`DesignError` naming the option, the value and what is allowed."""
     bound = "> 0" if positive else ">= 0"
     allowed = (f"allowed: a comma-separated list of distinct finite numbers in {unit}, each {bound}"
-               + (f" (e.g. {example})" if example else ""))
+               + (f" ({reason})" if reason else "") + (f", e.g. {example}" if example else ""))
     items = [s.strip() for s in str(text).split(",")]
     if not text or not str(text).strip() or any(not s for s in items):
         raise DesignError(f"{option}: {text!r} is not a list of numbers; {allowed}")

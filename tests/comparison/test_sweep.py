@@ -152,6 +152,7 @@ def test_the_contact_is_calibrated_once_per_torque_and_kept(design, tmp_path, mo
     (["--rpm", "120", "--torque=-550"], "--torque"),
     (["--rpm", "120", "--torque", "550,,1100"], "--torque"),
     (["--rpm", "120", "--torque", "nan"], "--torque"),
+    (["--rpm", "120", "--torque", "0,550"], "--torque"),  # with mbsim (the default solvers): no zero load
     (["--rpm", "120", "--torque", "550", "--solvers", "adams"], "--solvers"),
     (["--rpm", "120", "--torque", "550", "--solvers", ""], "--solvers"),
     (["--rpm", "120", "--torque", "550", "--jobs", "0"], "--jobs"),
