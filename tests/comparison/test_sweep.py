@@ -17,7 +17,7 @@ from reducer.units import rpm_to_rad_per_s
 RPMS = (120.0, 360.0)
 TORQUES = (550.0, 1100.0)
 LUMPED_ARGS = ["sweep", "--rpm", "120,360", "--torque", "550,1100", "--solvers", "lumped"]
-TOL = 1e-3  # the bound asked for; the lumped model is within 6e-7, MuJoCo planar within 1.5e-4 (docs/sweeps.md)
+TOL = 1e-3  # the bound asked for; the lumped model is within 6e-7, MuJoCo planar within 3e-4 (docs/sweeps.md)
 
 
 def _csv(path):
