@@ -49,7 +49,9 @@ LINK_MASS_FRACTION = 0.1  # support link share of the plate's mass and inertia (
 WELD_TIMECONST_STEPS = 4.0  # weld solref time constant in steps (refsafe minimum 2; 4: stable to 1.25e-5 s)
 WELD_IMPEDANCE = 0.9999  # weld solimp d (the largest MuJoCo allows): near-hard closure
 DRIVE_FREQUENCY_FRACTION = 0.25  # input servo natural frequency * timestep (rad)
-CONTACT_IMPEDANCE = 0.01  # contact solimp d: small, so the contact acts as a penalty spring
+CONTACT_IMPEDANCE = 0.001  # contact solimp d: small, so the contact acts as a penalty spring (its soft-constraint
+# regulariser adds d/(1-d) of a rigid constraint per contact row: at 0.01 that lowered the output torsional mode by
+# 5% and its damping by half, docs/mbsim-convergence.md "Output torsional mode"; 0.001: within 0.5% of a pure spring)
 DEFAULT_TIMESTEP_S = 1e-5
 ASSUMED_CONTACTS = 8.0  # first guess of simultaneous tooth contacts per plate (calibration replaces it)
 
