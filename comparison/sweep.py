@@ -359,11 +359,13 @@ def run_sweep(tasks: Sequence[PointTask], *, jobs: int = 1, on_point: Callable[[
     done: dict[int, PointResult] = {}
 
     def finish(res: PointResult) -> None:
+        log.info("sweep: point %d of %d done (%s)", len(done) + 1, len(tasks),
+                 ", ".join(f"{r['solver']} {'cached' if r['from_cache'] else 'computed'}" for r in res.runs))
         done[res.index] = res
         if on_point is not None:
             on_point(res)
 
-    if jobs == 1 or len(tasks) + len(to_calibrate) <= 1:
+    if jobs == 1 or len(tasks) <= 1:  # one point: its calibration (if any) must precede it anyway
         for t in tasks:
             key = _torque_key(t)
             if t.needs_contact:
