@@ -19,6 +19,7 @@ metric is a finding to read, not an error of the command); 1 with ``--strict`` w
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import logging
 import math
@@ -74,18 +75,25 @@ def code_hash(solver: str, design=None) -> str:
 
     The suite version alone does not change between commits; the sources do. For ``mbsim`` with a
     ``design``, also the files of its generated model ``models/mjcf/<design>/`` (the contact calibration
-    ``calibration.json`` the run reads, the tooth-piece meshes).
+    ``calibration.json`` the run reads, the tooth-piece meshes). The digest is memoised per process on the
+    files' paths, sizes and modification times (hashing the model files took about 0.5 s per call).
     """
     root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
     files = [p for package in ("reducer", solver) for p in sorted((root / package).rglob("*.py"))]
     if solver == "mbsim" and design is not None:
         model_dir = root / "models" / "mjcf" / design.name
         if model_dir.is_dir():
             files += sorted(p for p in model_dir.rglob("*") if p.is_file())
-    for path in files:
-        h.update(path.relative_to(root).as_posix().encode())
-        h.update(path.read_bytes())
+    stamp = tuple((p.relative_to(root).as_posix(), st.st_size, st.st_mtime_ns) for p in files for st in [p.stat()])
+    return _files_digest(str(root), stamp)
+
+
+@functools.lru_cache(maxsize=64)
+def _files_digest(root: str, stamp: tuple) -> str:
+    h = hashlib.sha256()
+    for rel, _, _ in stamp:
+        h.update(rel.encode())
+        h.update((Path(root) / rel).read_bytes())
     return h.hexdigest()
 
 
