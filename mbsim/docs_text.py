@@ -9,6 +9,8 @@ from reducer.gears import InternalPair
 
 def element_table(design) -> list[tuple[str, str, str]]:
     """(MJCF element name pattern, what it is, source of its parameters) for every named element."""
+    from mbsim.builder import CONTACT_IMPEDANCE  # local: the builder imports this module
+
     n = design.layout.n_plates
     last = f"n{n}"
     return [
@@ -50,8 +52,10 @@ def element_table(design) -> list[tuple[str, str, str]]:
         ("sensors input_angle, input_speed, support_angle, output_angle, output_speed, output_x, output_y, "
          "input_torque_position, input_torque_rate, load_torque", "joint/actuator readings", "-"),
         ("option gravity", "gravity along -y", "case.gravity"),
-        ("geom solref / solimp (tooth geoms)", "direct solref (-K (1-d) A, -C (1-d) A), solimp d",
-         "calibrated per-contact stiffness (calibration.json) matching mesh.mean_stiffness; C = K mesh.damping / k_m"),
+        ("geom solref / solimp (tooth geoms)",
+         f"direct solref (-K (1-d) A, -C (1-d) A), solimp d = {CONTACT_IMPEDANCE:g} (builder.CONTACT_IMPEDANCE)",
+         "calibrated per-contact stiffness (calibration.json) matching mesh.mean_stiffness; C = K c_m / k_m, c_m from "
+         "the design's mesh damping model (reducer.mesh.mesh_damping)"),
         ("cameras front, mesh_zone", "views for threering render (whole; top plate's mesh zone)", "-"),
     ]
 
