@@ -60,6 +60,8 @@ def register(subparsers) -> None:
                    help="do not run the other lumped variant (no lumped_<other> column)")
     p.add_argument("--mbsim-contact", choices=CONTACT_MODELS, default=CONTACT_MODELS[0],
                    help="MuJoCo tooth contact: mesh (the reference; default) or planar (mbsim.planar, faster)")
+    p.add_argument("--no-show-other-contact", action="store_true",
+                   help="do not run MuJoCo with the other tooth contact (no mbsim_<other> column)")
     p.add_argument("--no-cache", action="store_true", help="recompute even when cached results match")
     p.add_argument("--strict", action="store_true", help="exit 1 when any metric fails its tolerance")
     p.set_defaults(func=run)
@@ -197,6 +199,10 @@ def run(args: argparse.Namespace) -> int:
     runs = [(name, name, lumped_options(judged_crank) if name == "lumped" else mbsim_options) for name in names]
     if "lumped" in names and not args.no_show_other_lumped:
         runs.append((f"lumped_{other_crank}", "lumped", lumped_options(other_crank)))
+    if "mbsim" in names and not args.no_show_other_contact:  # the other contact, shown: model-form evidence
+        other_contact = next(c for c in CONTACT_MODELS if c != args.mbsim_contact)
+        other_options = {} if other_contact == "mesh" else {"contact_model": other_contact}
+        runs.append((f"mbsim_{other_contact}", "mbsim", other_options))
     results, shown = {}, {}
     for column, name, options in runs:
         label = column + (f" (support crank {judged_crank})" if column == "lumped" else "")

@@ -527,7 +527,8 @@ def compare(a, b=None, statics=None, *, design=None, settle_s: float = DEFAULT_S
         "statics": statics.summary() if statics is not None else None,
         "shown_statics": {k: v.summary() for k, v in (shown_statics or {}).items()},
         "shown_results": {k: {"solver": str(ds.attrs.get("solver", k)),
-                              "lumped_support_crank": ds.attrs.get("lumped_support_crank")}
+                              "lumped_support_crank": ds.attrs.get("lumped_support_crank"),
+                              "contact_model": ds.attrs.get("contact_model")}
                           for k, ds in (shown_results or {}).items()},
     }
 

@@ -392,9 +392,12 @@ def _variant_lines(result: dict, meta: dict) -> list[str]:
     if variant:
         lines.append(f"Judged lumped column: support crank {variant['judged']} ({what[variant['judged']]}).")
     shown = []
+    contact = {"mesh": "MuJoCo colliding the tooth prisms (the reference contact)",
+               "planar": "the same tooth pieces collided in the plane, mbsim/planar.py"}
     for name, info in result.get("shown_results", {}).items():
-        crank = info.get("lumped_support_crank")
-        shown.append(f"{name} ({what[crank]})" if crank in what else name)
+        crank, model = info.get("lumped_support_crank"), info.get("contact_model")
+        shown.append(f"{name} ({what[crank]})" if crank in what else f"{name} ({contact[model]})" if model in contact
+                     else name)
     for name in result.get("shown_statics", {}):
         shown.append(f"{name} (the statics with the support crank held)" if name == "statics_held" else name)
     if shown:

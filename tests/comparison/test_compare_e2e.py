@@ -95,3 +95,9 @@ def test_compare_both_solvers_default_short_run(tmp_path, capsys):
     assert data["versions"]["mujoco"] != "not installed"
     html = (out / "report.html").read_text()
     assert "mbsim" in html and "statics" in html
+    # the other tooth contact is shown beside the judged one, judging nothing, with the same mean forces
+    assert data["shown_results"]["mbsim_planar"]["contact_model"] == "planar"
+    for i in range(3):
+        m = data["metrics"][f"mesh_force.mean.n{i + 1}"]
+        assert m["values"]["mbsim_planar"] == pytest.approx(m["values"]["mbsim"], rel=1e-4)
+        assert all("mbsim_planar" not in c["between"] for c in m["checks"])
