@@ -312,7 +312,10 @@ def build_spec(design, case, *, options: BuildOptions | None = None) -> mujoco.M
     load.set_to_motor()
 
     # --- cameras (views for threering render) ---
-    spec.worldbody.add_camera(name="front", pos=[0.0, 0.0, 2.2 * lb], fovy=60.0)
+    # the whole mechanism in view: the plates' outer bars (to r_out_plate + 0.01 m, plus the eccentricity) with a
+    # 25% margin at the 60 deg vertical field of view, and the cranks at +-l_b
+    reach = max(1.25 * (r_out_plate + 0.01 + a_w), 1.3 * lb)
+    spec.worldbody.add_camera(name="front", pos=[0.0, 0.0, reach / math.tan(math.radians(30.0))], fovy=60.0)
     spec.worldbody.add_camera(name="mesh_zone", pos=_mesh_zone_camera(design), fovy=20.0)
 
     # --- sensors --------------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@
   </asset>
 
   <worldbody>
-    <camera name="front" pos="0 0 0.2354" fovy="60"/>
+    <camera name="front" pos="0 0 0.321296" fovy="60"/>
     <camera name="mesh_zone" pos="0.0544331 0.0331637 0.045" fovy="20"/>
     <body name="housing">
       <geom name="housing_input_bore" size="0.02 0.002" pos="0.107 0 -0.029" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.5 0.5 0.55 1"/>

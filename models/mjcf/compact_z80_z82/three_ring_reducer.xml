@@ -19,7 +19,7 @@
   </asset>
 
   <worldbody>
-    <camera name="front" pos="0 0 0.209" fovy="60"/>
+    <camera name="front" pos="0 0 0.296359" fovy="60"/>
     <camera name="mesh_zone" pos="0.0520077 0.031686 0.0443333" fovy="20"/>
     <body name="housing">
       <geom name="housing_input_bore" size="0.02 0.002" pos="0.095 0 -0.028" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.5 0.5 0.55 1"/>
