@@ -122,10 +122,14 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=0.25)
     p.add_argument("--quick", action="store_true", help="skip the finest step and the integrator variants")
     p.add_argument("--ring", action="store_true", help="only the output's torsional mode and output-speed tables")
+    p.add_argument("--geometry", action="store_true", help="only the tooth-piece refinement table (planar contact)")
     args = p.parse_args(argv)
     design = load_design(args.design)
     if args.ring:
         ring_tables(design, duration=args.duration)
+        return 0
+    if args.geometry:
+        geometry_table(design, duration=args.duration)
         return 0
     case = builder.model_case(design).with_changes(duration_s=args.duration)
     print(f"design {design.name}, case {builder.model_case(design).description}, duration {args.duration} s, "
@@ -204,7 +208,37 @@ def ring_tables(design, *, duration: float) -> None:
               f"{np.std(w):.5f} | {np.ptp(w):.5f} | {a0:.0f} .. {a1:.0f} |")
 
 
+
+GEOMETRY_CASES = ((None, None), (4, None), (6, None), (None, 24), (6, 24))  # (plate slices, output flank points)
+
+
+def geometry_table(design, *, duration: float) -> None:
+    """Markdown: the tooth pieces refined (more plate slices, more output flank points), each calibrated anew
+    at the case load (planar contact: cheap), and the golden short run's statistics with them."""
+    from mbsim import builder, calibrate, teeth
+    from mbsim import run as vp
+
+    case = builder.model_case(design)
+    short = case.with_changes(duration_s=duration, ramp_time_s=min(case.ramp_time_s, duration / 5))
+    print(f"\n## Tooth-piece refinement (planar contact, {duration:g} s, ramp {short.ramp_time_s:g} s)\n")
+    print("| plate slices | output flank points | hull error [um] | contact stiffness K [MN/m] | contacts per plate | "
+          "mesh force mean [N] | RMS of varying part [N] | output speed ripple RMS [rad/s] | wall [s] |\n"
+          "|---|---|---|---|---|---|---|---|---|")
+    for n_slices, flank in GEOMETRY_CASES:
+        t0 = time.perf_counter()
+        pieces = teeth.gear_pieces(design, n_slices=n_slices, flank_points=flank)
+        options = builder.BuildOptions(n_slices=n_slices, flank_points=flank, contact_model="planar")
+        cal = calibrate.calibrate(design, case, options=options)
+        ds = vp.run(design, short, case_name="geometry", contact=cal.contact, n_slices=n_slices, flank_points=flank,
+                    contact_model="planar")
+        s = vp.steady_summary(ds)
+        w = ds.output_speed.values[ds.time.values >= s["steady_start_s"]]
+        err_um = pieces.plate_hull_error_m * 1e6
+        print(f"| {len(pieces.plate)} | {flank or teeth.DEFAULT_FLANK_POINTS} | {err_um:.2f} | "
+              f"{cal.contact.stiffness_N_per_m / 1e6:.3f} | {np.mean(s['active_contacts_mean']):.2f} | "
+              f"{np.mean(s['mesh_force_mean_N']):.2f} | {np.mean(s['mesh_force_rms_N']):.3f} | {np.std(w):.5f} | "
+              f"{time.perf_counter() - t0:.0f} |")
+
+
 if __name__ == "__main__":
     raise SystemExit(main())
-
-

@@ -347,6 +347,7 @@ def run(
     integrator: str = "implicitfast",
     check: bool = True,
     contact_model: str = "mesh",
+    flank_points: int | None = None,
 ) -> xr.Dataset:
     """Run the virtual prototype over ``case`` and return the result dataset (schema of reducer.results).
 
@@ -357,7 +358,8 @@ def run(
     False checks all pairs (broad phase over every tooth piece). ``check=False`` skips the timestep check
     (convergence studies only). ``contact_model``: "mesh" (MuJoCo collides the tooth prisms, the reference)
     or "planar" (the same pieces and candidate pairs collided in the plane by :mod:`mbsim.planar`, faster;
-    always pruned).
+    always pruned). ``n_slices`` / ``flank_points``: the tooth pieces' refinement (None: the defaults of
+    :mod:`mbsim.teeth`; refinement studies only, with a contact calibrated for those pieces).
     """
     from mbsim import calibrate, pruning
 
@@ -369,10 +371,15 @@ def run(
     if planar and not prune:
         raise SolverError("contact_model = 'planar' always collides the pruning windows' candidate pairs; "
                           "prune=False (every pair) exists for the mesh contact only")
-    win = pruning.windows(design, case) if prune and not planar else None
+    win = None
+    if prune and not planar:
+        from mbsim import teeth
+
+        pieces = teeth.gear_pieces(design, n_slices=n_slices, flank_points=flank_points)
+        win = pruning.windows(design, case, pieces=pieces)
     slots = pruning.pair_slots(design, case, win=win) if win is not None else 0
     options = BuildOptions(timestep_s=timestep, contact=contact, n_slices=n_slices, integrator=integrator,
-                           pair_slots=slots, contact_model=contact_model)
+                           pair_slots=slots, contact_model=contact_model, flank_points=flank_points)
     proto = Prototype(design, case, options=options)
     if win is not None:
         proto.filter = pruning.PairFilter(proto.model, design, case, win=win)
