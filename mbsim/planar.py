@@ -320,8 +320,10 @@ def step_functions():
     passed as integers, as the C ABI passes them); None when the library file is not found."""
     global _STEP_FUNCTIONS
     if _STEP_FUNCTIONS is None:
-        path = Path(mujoco.__file__).parent / f"libmujoco.so.{mujoco.__version__}"
-        if not path.exists():
+        here, v = Path(mujoco.__file__).parent, mujoco.__version__
+        names = (f"libmujoco.so.{v}", f"libmujoco.{v}.dylib", "mujoco.dll")  # Linux, macOS, Windows wheels
+        path = next((here / n for n in names if (here / n).exists()), None)
+        if path is None:
             _STEP_FUNCTIONS = False
         else:
             lib = ctypes.CDLL(str(path))  # the loaded library (dlopen returns the same handle)
