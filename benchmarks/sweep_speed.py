@@ -1,40 +1,38 @@
 """Wall time of ``threering sweep`` with one and with two worker processes, in one process.
 
-    python benchmarks/sweep_speed.py [--rpm 240,360] [--torque 1100] [--solvers lumped,mbsim]
+    python benchmarks/sweep_speed.py [--rpm 180,240,300,360] [--torque 1100] [--solvers lumped,mbsim]
 
 Runs the same sweep twice without the result cache (``--no-cache``), first with ``--jobs 1`` (the baseline),
 then with ``--jobs 2``, checks that both tables are identical, and prints the two wall times and their ratio
 last. The default grid uses the committed calibration's torque (1100 N m), so no contact calibration runs.
+The command runs as a child process (``python -m comparison.cli``): nothing imports ``comparison/``.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 
 def _timed_sweep(args, jobs: int, out: Path) -> tuple[float, str]:
-    from comparison.cli import main
-
-    argv = ["sweep", "--rpm", args.rpm, "--torque", args.torque, "--solvers", args.solvers, "--no-cache",
-            "--jobs", str(jobs), "--out", str(out), "--json"]
+    argv = [sys.executable, "-m", "comparison.cli", "sweep", "--rpm", args.rpm, "--torque", args.torque,
+            "--solvers", args.solvers, "--no-cache", "--jobs", str(jobs), "--out", str(out), "--json"]
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        code = main(argv)
+    proc = subprocess.run(argv, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t0
-    if code != 0:
-        raise SystemExit(f"threering sweep exited {code}")
+    if proc.returncode != 0:
+        raise SystemExit(f"threering sweep exited {proc.returncode}: {proc.stderr[-2000:]}")
     return wall, (out / "sweep.csv").read_text()
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--rpm", default="240,360")
+    p.add_argument("--rpm", default="180,240,300,360")
     p.add_argument("--torque", default="1100")
     p.add_argument("--solvers", default="lumped,mbsim")
     args = p.parse_args()
