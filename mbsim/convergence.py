@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from reducer.errors import SolverError
-from reducer.kinematics import speed_ratio
+from reducer.kinematics import mesh_frequency_hz, speed_ratio
 
 
 def _stats(ds, design):
@@ -209,7 +209,8 @@ def ring_tables(design, *, duration: float) -> None:
 
 
 
-GEOMETRY_CASES = ((None, None), (4, None), (6, None), (None, 24), (6, 24))  # (plate slices, output flank points)
+GEOMETRY_CASES = ((None, None), (4, None), (6, None), (None, 24), (6, 24), (8, None), (12, None), (16, None),
+                  (16, 24), (24, None))  # (plate slices, output flank points)
 
 
 def geometry_table(design, *, duration: float) -> None:
@@ -222,8 +223,8 @@ def geometry_table(design, *, duration: float) -> None:
     short = case.with_changes(duration_s=duration, ramp_time_s=min(case.ramp_time_s, duration / 5))
     print(f"\n## Tooth-piece refinement (planar contact, {duration:g} s, ramp {short.ramp_time_s:g} s)\n")
     print("| plate slices | output flank points | hull error [um] | contact stiffness K [MN/m] | contacts per plate | "
-          "mesh force mean [N] | RMS of varying part [N] | output speed ripple RMS [rad/s] | wall [s] |\n"
-          "|---|---|---|---|---|---|---|---|---|")
+          "mesh force mean [N] | RMS of varying part [N] | mesh-order amplitude [N] | output speed ripple RMS [rad/s] "
+          "| wall [s] |\n|---|---|---|---|---|---|---|---|---|---|")
     for n_slices, flank in GEOMETRY_CASES:
         t0 = time.perf_counter()
         pieces = teeth.gear_pieces(design, n_slices=n_slices, flank_points=flank)
@@ -232,12 +233,17 @@ def geometry_table(design, *, duration: float) -> None:
         ds = vp.run(design, short, case_name="geometry", contact=cal.contact, n_slices=n_slices, flank_points=flank,
                     contact_model="planar")
         s = vp.steady_summary(ds)
-        w = ds.output_speed.values[ds.time.values >= s["steady_start_s"]]
+        sel = ds.time.values >= s["steady_start_s"]
+        w = ds.output_speed.values[sel]
+        t, f = ds.time.values[sel], ds.mesh_force.values[sel]
+        fm = mesh_frequency_hz(design, short.input_speed_rad_per_s)
+        amp = np.mean([abs(2 * np.mean((f[:, i] - f[:, i].mean()) * np.exp(-2j * np.pi * fm * t)))
+                       for i in range(f.shape[1])])
         err_um = pieces.plate_hull_error_m * 1e6
         print(f"| {len(pieces.plate)} | {flank or teeth.DEFAULT_FLANK_POINTS} | {err_um:.2f} | "
               f"{cal.contact.stiffness_N_per_m / 1e6:.3f} | {np.mean(s['active_contacts_mean']):.2f} | "
-              f"{np.mean(s['mesh_force_mean_N']):.2f} | {np.mean(s['mesh_force_rms_N']):.3f} | {np.std(w):.5f} | "
-              f"{time.perf_counter() - t0:.0f} |")
+              f"{np.mean(s['mesh_force_mean_N']):.2f} | {np.mean(s['mesh_force_rms_N']):.3f} | {amp:.2f} | "
+              f"{np.std(w):.5f} | {time.perf_counter() - t0:.0f} |")
 
 
 if __name__ == "__main__":
