@@ -36,6 +36,9 @@ def register(subparsers) -> None:
                    help="tooth contact: mesh (MuJoCo collides the tooth prisms, the reference; default) or planar "
                    "(the same pieces collided in the plane by mbsim.planar: the same forces within 2e-3, 3-4x "
                    "faster)")
+    p.add_argument("--slices", type=int, default=None, metavar="N",
+                   help="radial slices per plate tooth (default: the fewest meeting the 3 um hull tolerance, 3 for "
+                   "the shipped design); other values calibrate the contact first (a few static runs)")
     p.add_argument("--no-figures", action="store_true", help="write the result file only")
     p.set_defaults(func=run)
 
@@ -62,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from reducer.results import save_result
 
     design, case_name, case = resolve_case(args)
-    options = {"prune": not args.no_prune, "contact_model": args.contact}
+    options = {"prune": not args.no_prune, "contact_model": args.contact, "n_slices": args.slices}
     if args.timestep is not None:
         options["timestep"] = args.timestep
     ds = vp.run(design, case, case_name=case_name, progress=not args.json, **options)

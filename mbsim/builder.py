@@ -90,6 +90,10 @@ class BuildOptions:
     def __post_init__(self):
         if self.contact_model not in CONTACT_MODELS:
             raise DesignError(f"contact_model = {self.contact_model!r}; allowed: {', '.join(CONTACT_MODELS)}")
+        for name, low in (("n_slices", 1), ("flank_points", 2)):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < low):
+                raise DesignError(f"{name} = {v!r} is not allowed; must be an integer >= {low} (or None: the default)")
 
 
 def plate_names(design) -> list[str]:

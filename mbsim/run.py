@@ -365,8 +365,10 @@ def run(
 
     if check:
         check_timestep(design, timestep)
-    if contact is None:
-        contact = calibrate.contact_for(design, case)
+    if contact is None:  # calibrated for these pieces (refined pieces: on the fly, a few static runs); the
+        # calibration's own numerics stay the defaults, so another timestep reuses the committed calibration
+        contact = calibrate.contact_for(design, case, options=BuildOptions(
+            n_slices=n_slices, flank_points=flank_points, contact_model=contact_model))
     planar = contact_model == "planar"
     if planar and not prune:
         raise SolverError("contact_model = 'planar' always collides the pruning windows' candidate pairs; "

@@ -165,3 +165,22 @@ def test_planar_contact_conserves_energy_without_damping(design):
     assert abs(free["damping_ratio"]) < 0.005
     damped = ring(design, contact_model="planar")
     assert damped["damping_ratio"] > 0.01
+
+
+def test_refined_pieces_are_calibrated_for_themselves(design):
+    """``run(..., n_slices=N)`` without a contact calibrates the contact for those pieces: with 6 slices (twice
+    the contacts) the per-contact stiffness is lower than the shipped 3 slices' and the mean mesh stiffness
+    is the design's again (the calibration's 1%); bad slice counts are refused."""
+    case = builder.model_case(design)
+    k3 = calibrate.contact_for(design, case).stiffness_N_per_m
+    opts = BuildOptions(n_slices=6, contact_model="planar")
+    k6 = calibrate.contact_for(design, case, options=opts).stiffness_N_per_m
+    assert k6 < 0.7 * k3
+    contact = builder.ContactParams(stiffness_N_per_m=k6, damping_N_s_per_m=0.0)
+    k_mesh, _ = calibrate.mesh_stiffness(design, case, contact, options=opts, n_angles=1)
+    assert k_mesh == pytest.approx(design.mesh.mean_stiffness_N_per_m, rel=0.03)
+    ds = vp_run(design, short_case(design, duration=0.01), case_name="x", n_slices=6, contact_model="planar")
+    assert ds.attrs["contact_stiffness_N_per_m"] == pytest.approx(k6, rel=1e-12)
+    for bad in (0, -2, 2.5, True):
+        with pytest.raises(DesignError, match="n_slices"):
+            BuildOptions(n_slices=bad)
