@@ -38,6 +38,7 @@ import numba
 import numpy as np
 
 from mbsim import builder, teeth
+from mbsim.pruning import PairTable, select_pairs
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
@@ -250,46 +251,22 @@ def _contact_forces(cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, 
 
 
 @numba.njit(cache=True)
-def _select(theta_c, theta_w, xpos, xmat, plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv,
-            cand):
-    """Candidate pairs into ``cand`` (rows: plate i, tooth k, piece s, output tooth j); returns their number.
-
-    A plate piece is a candidate of pair window p (its kind ``pair_kind[p]``, output tooth offset
-    ``pair_dj[p]``) while the polar angle of its centroid about the output axis, less the plate's mesh-zone
-    direction ``theta_c + phase[i]``, lies in one of the window's intervals ``pair_iv[p, :pair_niv[p]]``."""
-    two_pi = 2.0 * math.pi
-    m = 0
+def _world_centroids(xpos, xmat, plate_body, pl_c, out):
+    """World x, y of every plate piece's centroid (``pl_c`` (N, z2, S, 2) in the plate frames) into ``out``."""
     for i in range(plate_body.shape[0]):
         b = plate_body[i]
         c, s = xmat[b, 0], xmat[b, 3]
         for k in range(pl_c.shape[1]):
             for q in range(pl_c.shape[2]):
-                x = xpos[b, 0] + c * pl_c[i, k, q, 0] - s * pl_c[i, k, q, 1]
-                y = xpos[b, 1] + s * pl_c[i, k, q, 0] + c * pl_c[i, k, q, 1]
-                a = math.atan2(y, x)
-                rel = (a - theta_c - phase[i] + math.pi) % two_pi - math.pi
-                j0 = int(np.rint((a - theta_w) * (z1 / two_pi)))
-                for p in range(pair_kind.shape[0]):
-                    if pair_kind[p] != q:
-                        continue
-                    for r in range(pair_niv[p]):
-                        if pair_iv[p, r, 0] <= rel <= pair_iv[p, r, 1]:
-                            if m >= cand.shape[0]:
-                                return -1
-                            cand[m, 0] = i
-                            cand[m, 1] = k
-                            cand[m, 2] = q
-                            cand[m, 3] = (j0 + pair_dj[p]) % z1
-                            m += 1
-                            break
-    return m
+                out[i, k, q, 0] = xpos[b, 0] + c * pl_c[i, k, q, 0] - s * pl_c[i, k, q, 1]
+                out[i, k, q, 1] = xpos[b, 1] + s * pl_c[i, k, q, 0] + c * pl_c[i, k, q, 1]
 
 
 @numba.njit(cache=True)
 def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com,
-           xfrc, plate_body, pl_c, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c,
-           out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints, slack, reach,
-           dt):
+           xfrc, plate_body, pl_c, centroid, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v,
+           out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints,
+           slack, reach, dt):
     """``nstep`` steps: ``step1(m, d)``, candidates every ``update_steps`` steps, forces, ``step2(m, d)``
     (``step1``/``step2``: MuJoCo's ``mj_step1``/``mj_step2`` as ctypes functions, passed as arguments so that
     the compiled loop can be cached). Returns ``(count, ncand, touching)``; ``ncand < 0`` when the candidate
@@ -298,8 +275,9 @@ def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos,
     for _ in range(nstep):
         step1(mp, dp)
         if count % update_steps == 0:
-            ncand = _select(qpos[jc], qpos[jw], xpos, xmat, plate_body, pl_c, phase, z1, pair_kind, pair_dj,
-                            pair_iv, pair_niv, cand)
+            _world_centroids(xpos, xmat, plate_body, pl_c, centroid)
+            ncand = select_pairs(qpos[jc], qpos[jw], centroid, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv,
+                                 cand)
             if ncand < 0:
                 return count, ncand, touching
             hints[:ncand] = -1
@@ -395,18 +373,12 @@ class PlanarContact:
         win = win or pruning.windows(design, case, pieces=pieces)
         steps = pruning.UPDATE_STEPS if update_steps is None else update_steps
         self.update_steps = max(1, steps)
-        drift = case.input_speed_rad_per_s * self.update_steps * model.opt.timestep
-        pairs = [(self.kinds.index(kind), dj, [(lo - drift, hi + drift) for lo, hi in ivs])
-                 for (kind, dj), ivs in sorted(win.pairs.items())]
-        self.pair_kind = np.array([p[0] for p in pairs], dtype=np.int64)
-        self.pair_dj = np.array([p[1] for p in pairs], dtype=np.int64)
-        self.pair_niv = np.array([len(p[2]) for p in pairs], dtype=np.int64)
-        self.pair_iv = np.zeros((len(pairs), max(self.pair_niv, default=1), 2))
-        for q, (_, _, ivs) in enumerate(pairs):
-            self.pair_iv[q, : len(ivs)] = ivs
-        self.capacity = n * z2 * len(pairs)  # every piece in every window: the most there can be
-        self.g_max = win.g_max
-        self.phase = np.array([2 * math.pi * i / n + math.pi for i in range(n)])
+        self.table = PairTable.of(win, design, case, timestep=model.opt.timestep, update_steps=self.update_steps)
+        if self.table.kinds != tuple(self.kinds):
+            raise SolverError(f"planar contact: window piece kinds {self.table.kinds} differ from the pieces "
+                              f"{self.kinds}")
+        self.capacity = self.table.capacity(n, z2)
+        self.centroid = np.zeros(self.pl_c.shape)  # scratch: world centroids of the plate pieces
         self.cand = np.zeros((0, 4), dtype=np.int64)
         self.ncand = 0
         self.stats = np.zeros((n, 5))
@@ -426,9 +398,10 @@ class PlanarContact:
     def select(self, data: mujoco.MjData) -> None:
         """Candidate pairs at the current kinematics: plate pieces whose relative angle lies in a pair window."""
         self._allocate()
-        self.ncand = _select(float(data.qpos[self.jc]), float(data.qpos[self.jw]), data.xpos, data.xmat,
-                             self.plate_body, self.pl_c, self.phase, self.z1, self.pair_kind, self.pair_dj,
-                             self.pair_iv, self.pair_niv, self.cand)
+        t = self.table
+        _world_centroids(data.xpos, data.xmat, self.plate_body, self.pl_c, self.centroid)
+        self.ncand = select_pairs(float(data.qpos[self.jc]), float(data.qpos[self.jw]), self.centroid, t.phase, t.z1,
+                                  t.kind, t.dj, t.iv, t.niv, self.cand)
         self.hints[: max(self.ncand, 0)] = -1
         self.slack[: max(self.ncand, 0)] = 0.0
 
@@ -472,8 +445,9 @@ class PlanarContact:
         d = data
         self._count, ncand, self.touching = _steps(
             *fns, nstep, model._address, d._address, self._count, self.update_steps, d.qpos, self.jc, self.jw, d.xpos,
-            d.xmat, d.xipos, d.cvel, d.subtree_com, d.xfrc_applied, self.plate_body, self.pl_c, self.phase, self.z1,
-            self.pair_kind, self.pair_dj, self.pair_iv, self.pair_niv, self.cand, self.ncand, self.out_v, self.out_n,
+            d.xmat, d.xipos, d.cvel, d.subtree_com, d.xfrc_applied, self.plate_body, self.pl_c, self.centroid,
+            self.table.phase, self.z1, self.table.kind, self.table.dj, self.table.iv, self.table.niv, self.cand,
+            self.ncand, self.out_v, self.out_n,
             self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid,
             self.stiffness, self.damping, self.stats, self.contacts, self.hints, self.slack, self.reach,
             model.opt.timestep if self.skip else 0.0)

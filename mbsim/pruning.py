@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 import shapely
 
@@ -225,75 +226,122 @@ class SectorFilter(_Stepped):
         self.model.geom_conaffinity[:] = self.conaffinity0
 
 
+@dataclass(frozen=True)
+class PairTable:
+    """The pair windows of :class:`Windows` as arrays for :func:`select_pairs`, each interval padded by the
+    crank's rotation between two updates of the candidates. Plate piece kinds are indexed in the pieces'
+    order (``kinds``); ``capacity(n, z2)`` bounds the number of candidates."""
+
+    kinds: tuple[str, ...]
+    kind: np.ndarray  # (P,) piece kind index of each pair window
+    dj: np.ndarray  # (P,) output tooth offset from the nearest output tooth
+    iv: np.ndarray  # (P, R, 2) intervals of relative angle (rad), padded
+    niv: np.ndarray  # (P,) used intervals
+    phase: np.ndarray  # (N,) plate i's mesh-zone direction less theta_c: 2 pi i / N + pi
+    z1: int
+
+    @classmethod
+    def of(cls, win: Windows, design, case, *, timestep: float, update_steps: int) -> PairTable:
+        drift = case.input_speed_rad_per_s * update_steps * timestep
+        kinds = tuple(k for k in win.intervals if k != "output")  # the pieces' order
+        items = sorted(((kinds.index(kind), dj, ivs) for (kind, dj), ivs in win.pairs.items()),
+                       key=lambda t: (t[0], t[1]))
+        niv = np.array([len(ivs) for _, _, ivs in items], dtype=np.int64)
+        iv = np.zeros((len(items), max(niv, default=1), 2))
+        for q, (_, _, ivs) in enumerate(items):
+            iv[q, : len(ivs)] = [(lo - drift, hi + drift) for lo, hi in ivs]
+        n = design.layout.n_plates
+        return cls(kinds, np.array([t[0] for t in items], dtype=np.int64), np.array([t[1] for t in items],
+                   dtype=np.int64), iv, niv, np.array([2 * math.pi * i / n + math.pi for i in range(n)]),
+                   design.output_gear.teeth)
+
+    def capacity(self, n_plates: int, z2: int) -> int:
+        """Every plate piece in every one of its kind's windows: the most candidates there can be."""
+        return n_plates * z2 * len(self.kind)
+
+
+@numba.njit(cache=True)
+def select_pairs(theta_c, theta_w, centroid, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand):
+    """Candidate pairs into ``cand`` (rows: plate i, plate tooth k, piece s, output tooth j); returns their
+    number, -1 when ``cand`` is too small. The one selection rule of both contacts (:class:`PairFilter`,
+    :mod:`mbsim.planar`).
+
+    ``centroid`` (N, z2, S, 2): world x, y of every plate piece's centroid. A piece is a candidate of pair window
+    p (its kind ``pair_kind[p]``, output tooth offset ``pair_dj[p]`` from the output tooth nearest in angle,
+    ``j0``) while the polar angle of its centroid about the output axis less the plate's mesh-zone direction
+    ``theta_c + phase[i]`` lies in one of the window's intervals ``pair_iv[p, :pair_niv[p]]``."""
+    two_pi = 2.0 * math.pi
+    m = 0
+    for i in range(centroid.shape[0]):
+        for k in range(centroid.shape[1]):
+            for q in range(centroid.shape[2]):
+                a = math.atan2(centroid[i, k, q, 1], centroid[i, k, q, 0])
+                rel = (a - theta_c - phase[i] + math.pi) % two_pi - math.pi
+                j0 = int(np.rint((a - theta_w) * (z1 / two_pi)))
+                for p in range(pair_kind.shape[0]):
+                    if pair_kind[p] != q:
+                        continue
+                    for r in range(pair_niv[p]):
+                        if pair_iv[p, r, 0] <= rel <= pair_iv[p, r, 1]:
+                            if m >= cand.shape[0]:
+                                return -1
+                            cand[m, 0] = i
+                            cand[m, 1] = k
+                            cand[m, 2] = q
+                            cand[m, 3] = (j0 + pair_dj[p]) % z1
+                            m += 1
+                            break
+    return m
+
+
 class PairFilter(_Stepped):
     """Collision by explicit ``<pair>`` slots refilled from the pair windows (the fastest filter).
 
     The model is built with ``BuildOptions(pair_slots=P)``: the tooth geoms have no collision bits and P
     explicit pairs exist. Every :data:`UPDATE_STEPS` steps the slots are refilled with the (output tooth, plate
-    piece) pairs whose relative angle lies inside their pair window; unused slots point at two far dummy
-    spheres. No broad or mid phase runs over the teeth.
+    piece) pairs that :func:`select_pairs` finds (the piece geoms' positions are their centroids); unused slots
+    point at two far dummy spheres. No broad or mid phase runs over the teeth.
     """
 
     def __init__(self, model: mujoco.MjModel, design, case, *, update_steps: int = UPDATE_STEPS,
                  win: Windows | None = None):
         self.model = model
-        self.n = design.layout.n_plates
-        self.z1 = design.output_gear.teeth
-        drift = case.input_speed_rad_per_s * update_steps * model.opt.timestep
+        self.n = n = design.layout.n_plates
+        self.z1 = z1 = design.output_gear.teeth
+        z2 = design.plate_gear.teeth
         win = win or windows(design, case)
-        self.pairs = {k: [(lo - drift, hi + drift) for lo, hi in v] for k, v in win.pairs.items()}
         self.g_max = win.g_max
         self.update_steps = max(1, update_steps)
+        self.table = PairTable.of(win, design, case, timestep=model.opt.timestep, update_steps=self.update_steps)
         self.slots = model.npair
         self.dummy = (model.geom("pair_dummy_a").id, model.geom("pair_dummy_b").id)
-        self.out_ids = np.array([[model.geom(f"output_tooth{j:02d}_n{i + 1}").id for j in range(self.z1)]
-                                 for i in range(self.n)])
-        self.kinds = sorted({k for k, _ in self.pairs})
-        self.plate_ids = {}
-        z2 = design.plate_gear.teeth
-        for i in range(self.n):
-            for kind in self.kinds:
-                self.plate_ids[i, kind] = np.array([model.geom(f"n{i + 1}_tooth{k:02d}_{kind}").id for k in range(z2)])
+        self.out_ids = np.array([[model.geom(f"output_tooth{j:02d}_n{i + 1}").id for j in range(z1)]
+                                 for i in range(n)])
+        self.plate_geoms = np.array([[[model.geom(f"n{i + 1}_tooth{k:02d}_{kind}").id for kind in self.table.kinds]
+                                      for k in range(z2)] for i in range(n)])  # (N, z2, S)
+        self.cand = np.zeros((self.table.capacity(n, z2), 4), dtype=np.int64)
         self.jc = model.joint("input_crank").qposadr[0]
         self.jw = model.joint("output").qposadr[0]
-        keys = [(i, kind) for i in range(self.n) for kind in self.kinds]
-        self.all_ids = np.concatenate([self.plate_ids[key] for key in keys])
-        self.all_plate = np.concatenate([np.full(z2, i) for i, _ in keys])
-        self.all_phase = 2 * math.pi * self.all_plate / self.n + math.pi
-        kind_of = np.concatenate([np.full(z2, self.kinds.index(kind)) for _, kind in keys])
-        self.by_kind = {kind: np.flatnonzero(kind_of == k) for k, kind in enumerate(self.kinds)}
         self._count = 0
         self.used = 0
 
     def apply(self, data: mujoco.MjData) -> None:
-        theta_c, theta_w = data.qpos[self.jc], data.qpos[self.jw]
-        pos = data.geom_xpos[self.all_ids]
-        a = np.arctan2(pos[:, 1], pos[:, 0])
-        rel = _wrap(a - theta_c - self.all_phase)
-        j0 = np.rint((a - theta_w) * (self.z1 / (2 * math.pi))).astype(int)
-        g1, g2 = [], []
-        for (kind, dj), ivs in self.pairs.items():
-            cand = self.by_kind[kind]
-            r = rel[cand]
-            on = np.zeros(len(cand), dtype=bool)
-            for lo, hi in ivs:
-                on |= (r >= lo) & (r <= hi)
-            sel = cand[on]
-            g1.append(self.out_ids[self.all_plate[sel], (j0[sel] + dj) % self.z1])
-            g2.append(self.all_ids[sel])
-        g1 = np.concatenate(g1)
-        g2 = np.concatenate(g2)
-        self.used = len(g1)
-        if self.used > self.slots:
+        t = self.table
+        centroid = data.geom_xpos[self.plate_geoms][..., :2]
+        used = select_pairs(float(data.qpos[self.jc]), float(data.qpos[self.jw]), centroid, t.phase, t.z1, t.kind,
+                            t.dj, t.iv, t.niv, self.cand)
+        c = self.cand[:used]
+        self.used = used
+        if used > self.slots or used < 0:
             from reducer.errors import SolverError
 
-            raise SolverError(f"pair filter: {self.used} candidate tooth pairs exceed the {self.slots} pair slots "
+            raise SolverError(f"pair filter: the candidate tooth pairs exceed the {self.slots} pair slots "
                               "of the model (BuildOptions.pair_slots)")
         m = self.model
-        m.pair_geom1[: self.used] = g1
-        m.pair_geom2[: self.used] = g2
-        m.pair_geom1[self.used:] = self.dummy[0]
-        m.pair_geom2[self.used:] = self.dummy[1]
+        m.pair_geom1[:used] = self.out_ids[c[:, 0], c[:, 3]]
+        m.pair_geom2[:used] = self.plate_geoms[c[:, 0], c[:, 1], c[:, 2]]
+        m.pair_geom1[used:] = self.dummy[0]
+        m.pair_geom2[used:] = self.dummy[1]
 
     @property
     def enabled_fraction(self) -> float:
