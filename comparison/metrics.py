@@ -538,18 +538,19 @@ def failed(result: dict) -> list[str]:
     return [k for k, m in result["metrics"].items() if m["verdict"] == "fail"]
 
 
+def json_safe(o):
+    """``o`` with non-finite floats as None and numpy scalars as Python numbers, for JSON (recursively)."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_safe(v) for v in o]
+    if isinstance(o, (np.floating, np.integer)):
+        return json_safe(o.item())
+    return o
+
+
 def to_json(result: dict) -> str:
     """Stable JSON text (NaN written as null)."""
-
-    def clean(o):
-        if isinstance(o, float):
-            return o if math.isfinite(o) else None
-        if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if isinstance(o, (np.floating, np.integer)):
-            return clean(o.item())
-        return o
-
-    return json.dumps(clean(result), indent=2, sort_keys=False) + "\n"
+    return json.dumps(json_safe(result), indent=2, sort_keys=False) + "\n"

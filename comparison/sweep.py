@@ -498,16 +498,6 @@ def plot_output_ripple(rows):
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def _clean(v):
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    return v
-
-
 def csv_text(rows, cols: Sequence[str]) -> str:
     """The table as CSV: floats at full precision (``repr``), NaN as an empty cell."""
     buf = io.StringIO()
@@ -521,10 +511,11 @@ def csv_text(rows, cols: Sequence[str]) -> str:
 
 def sweep_document(rows, *, design, meta: dict, runs: list[dict]) -> dict:
     """The content of ``sweep.json``: schema, design, the sweep's options, column descriptions, rows, runs."""
+    from comparison.metrics import json_safe
     from comparison.report import design_hash
     from reducer.results import suite_version
 
-    return _clean({
+    return json_safe({
         "schema": SCHEMA_VERSION,
         "suite_version": suite_version(),
         "design": design.name,
