@@ -37,7 +37,7 @@ import mujoco
 import numba
 import numpy as np
 
-from mbsim import builder, teeth
+from mbsim import builder, pruning, teeth
 from mbsim.pruning import PairTable, select_pairs
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
@@ -326,8 +326,6 @@ class PlanarContact:
     def __init__(self, model: mujoco.MjModel, design, case, *, contact: builder.ContactParams,
                  n_slices: int | None = None, flank_points: int | None = None,
                  offset_m: float = builder.CONTACT_OFFSET_M, update_steps: int | None = None, win=None):
-        from mbsim import pruning
-
         if offset_m != 0.0:
             raise SolverError(f"planar contact: contact_offset_m = {offset_m:g} m; the planar kernel supports "
                               "only 0 (unshrunk pieces, no margin)")
@@ -447,8 +445,8 @@ class PlanarContact:
             *fns, nstep, model._address, d._address, self._count, self.update_steps, d.qpos, self.jc, self.jw, d.xpos,
             d.xmat, d.xipos, d.cvel, d.subtree_com, d.xfrc_applied, self.plate_body, self.pl_c, self.centroid,
             self.table.phase, self.z1, self.table.kind, self.table.dj, self.table.iv, self.table.niv, self.cand,
-            self.ncand, self.out_v, self.out_n,
-            self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid,
+            self.ncand, self.out_v, self.out_n, self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r,
+            self.out_body, self.rootid,
             self.stiffness, self.damping, self.stats, self.contacts, self.hints, self.slack, self.reach,
             model.opt.timestep if self.skip else 0.0)
         if ncand < 0:
