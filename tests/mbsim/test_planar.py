@@ -184,3 +184,26 @@ def test_refined_pieces_are_calibrated_for_themselves(design):
     for bad in (0, -2, 2.5, True):
         with pytest.raises(DesignError, match="n_slices"):
             BuildOptions(n_slices=bad)
+
+
+@pytest.mark.slow
+def test_slice_facets_excite_the_mesh_at_slices_times_mesh_frequency(design):
+    """The documented artefact of the convex decomposition (docs/mbsim-convergence.md, "Tooth-piece
+    refinement"): the largest mesh-band component of a plate's force sits at n_slices x f_m (within 2%), for
+    the shipped 3 slices and for 4, each with its own calibrated contact."""
+    from reducer.kinematics import mesh_frequency_hz
+
+    case = builder.model_case(design)
+    run_case = case.with_changes(duration_s=0.2, ramp_time_s=0.04)
+    fm = mesh_frequency_hz(design, case.input_speed_rad_per_s)
+    for n_slices in (3, 4):
+        contact = calibrate.contact_for(design, case, options=BuildOptions(n_slices=n_slices, contact_model="planar"))
+        ds = vp_run(design, run_case, case_name="facets", contact=contact, n_slices=n_slices, contact_model="planar")
+        t = ds.time.values
+        sel = t > 0.08
+        f = ds.mesh_force.values[sel, 0]
+        freq = np.fft.rfftfreq(sel.sum(), t[1] - t[0])
+        spectrum = np.abs(np.fft.rfft((f - f.mean()) * np.hanning(f.size)))  # Hann: no leakage of the crank order
+        band = (freq > 0.75 * fm) & (freq < 8 * fm)
+        peak = freq[band][np.argmax(spectrum[band])]
+        assert peak / fm == pytest.approx(n_slices, rel=0.02)
