@@ -42,7 +42,7 @@ def register(subparsers) -> None:
                    "calibrated at the load; e.g. 550,1100)")
     p.add_argument("--solvers", default="lumped,mbsim", help="comma-separated: lumped, mbsim (default both)")
     p.add_argument("--mbsim-contact", choices=CONTACT_MODELS, default="planar",
-                   help="MuJoCo tooth contact: planar (default for sweeps: mbsim.planar, about 4-5x faster than "
+                   help="MuJoCo tooth contact: planar (default for sweeps: mbsim.planar, about 5x faster than "
                    "mesh with the same forces within 2e-3, docs/mbsim-model.md 'Planar contact') or mesh (MuJoCo "
                    "collides the tooth prisms: the reference of threering compare)")
     p.add_argument("--lumped-support-crank", choices=SUPPORT_CRANKS, default=SUPPORT_CRANKS[0],

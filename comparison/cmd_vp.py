@@ -34,7 +34,7 @@ def register(subparsers) -> None:
                    "mesh contact only)")
     p.add_argument("--contact", choices=CONTACT_MODELS, default=CONTACT_MODELS[0],
                    help="tooth contact: mesh (MuJoCo collides the tooth prisms, the reference; default) or planar "
-                   "(the same pieces collided in the plane by mbsim.planar: the same forces within 2e-3, 3-4x "
+                   "(the same pieces collided in the plane by mbsim.planar: the same forces within 2e-3, about 5x "
                    "faster)")
     p.add_argument("--slices", type=int, default=None, metavar="N",
                    help="radial slices per plate tooth (default: the fewest meeting the 3 um hull tolerance, 3 for "

@@ -41,7 +41,7 @@ log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = "threering.sweep/1"
 SOLVERS = ("lumped", "mbsim")  # as comparison.cmd_compare.SOLVERS
-DEFAULT_MBSIM_CONTACT = "planar"  # 4-5x faster than mesh with the same forces (docs/mbsim-model.md, "Planar contact")
+DEFAULT_MBSIM_CONTACT = "planar"  # ~5x faster than mesh, the same forces (docs/mbsim-model.md, "Planar contact")
 FIGURES = ("mean_mesh_force.png", "mesh_force_rms.png", "output_speed_ripple.png")
 
 
