@@ -50,12 +50,15 @@ import numpy as np
 from numba.extending import register_jitable
 
 from reducer import kinematics as kin
+from reducer import ltca
 from reducer.design import MESH_DAMPING_MODELS
 from reducer.errors import DesignError
 from reducer.gears import InternalPair
-from reducer.mesh import mesh_damping  # Eq. 14 (corrected); shared with mbsim, re-exported here
+from reducer.ltca import PAIR_MAX_CONTACTS, PAIR_WINDOW_TEETH, mesh_forces
+from reducer.mesh import damping_per_stiffness, mesh_damping  # shared with mbsim; re-exported
+from reducer.tooth_contact import N_COLUMNS
 
-STIFFNESS_MODELS = {"constant": 0, "harmonic": 1, "ishikawa": 2, "ltca": 3}
+STIFFNESS_MODELS = {"constant": 0, "harmonic": 1, "ishikawa": 2, "ltca_linear": 3, "ltca": 4}
 DAMPING_MODELS = MESH_DAMPING_MODELS
 SUPPORT_CRANK_MODES = {"prescribed": 0, "free": 1}
 """``support_crank`` option: the paper's 12 DOF with both cranks prescribed (default), or the free support crank."""
@@ -124,12 +127,17 @@ class ModelParams(NamedTuple):
     k_mesh: float  # mean mesh stiffness k_p, N/m
     c_mesh: float  # mesh damping, N s/m
     b_h: float  # half backlash (Eq. 8), m
-    stiff_model: int  # 0 constant, 1 harmonic (Eq. 9), 2 tabulated (Ishikawa), 3 tabulated with TE (LTCA)
+    stiff_model: int  # 0 constant, 1 harmonic (Eq. 9), 2 tabulated (Ishikawa), 3 tabulated with TE (LTCA
+    # linearised), 4 the LTCA's tooth pairs at the state (reducer.ltca.mesh_forces)
     harmonics: np.ndarray  # (n_h,) A_j / k_p of Eq. 9
     phi_m: float  # phase of Eq. 9, rad
     k_table: np.ndarray  # (n_tab,) k / k_p over one mesh cycle (model 2), uniform in mesh phase [0, 2 pi)
     n_table: np.ndarray  # (n_tab,) number of tooth pairs in contact over one mesh cycle (models 2, 3)
     te_table: np.ndarray  # (n_tab,) loaded-TE excitation e(psi) of the LTCA linearisation, m (model 3)
+    pair_geometry: object  # reducer.tooth_contact.PairGeometry (model 4)
+    pair_compliance: object  # reducer.compliance.PairCompliance (model 4)
+    plate_turn: np.ndarray  # (N,) gamma_i: each plate's teeth turned from its bearing holes, rad (model 4)
+    mesh_beta: float  # mesh damping per unit pair stiffness, s (model 4: reducer.mesh.damping_per_stiffness)
     te_amp: float  # e_r of Eq. 7, m
     te_phase: np.ndarray  # (N,) phi_i of Eq. 7, rad
     omega_c: float  # input crank speed after the ramp, rad/s
@@ -156,12 +164,17 @@ def build_params(
     13 DOF with the support crank's rotation). ``stiffness_model`` / ``damping_model`` override the design's
     mesh models. ``ishikawa_scaling``:
     "mean" scales the Ishikawa shape so that its mean is the design's ``mean_stiffness`` (Table 2's k_m);
-    "none" uses the Ishikawa values as computed. ``"ltca"``: the tangent mesh stiffness and loaded TE of the
-    loaded tooth contact analysis (:mod:`reducer.ltca`) at the case's load per plate, as functions of the mesh
-    phase: ``F = k_t(psi) (delta - e(psi))`` with ``e = TE(psi) - F_op / k_t(psi)``, so that the static mesh
-    carries ``F_op = T / (N r_b1)`` at exactly the LTCA's loaded TE and has its tangent stiffness about it (the
-    linearisation about the operating load; :func:`ltca_tables`). ``overrides`` replace any :class:`ModelParams` field
-    (tests use them, e.g. ``omega_c=0`` or ``c_pb=0``).
+    "none" uses the Ishikawa values as computed. ``"ltca"``: the tooth pairs of the loaded tooth contact analysis
+    evaluated at the state (:func:`reducer.ltca.mesh_forces`, the involute contact's law): W and each plate at
+    their nominal poses plus the deviations ``q``, every contact of a window of teeth with its exact gap (both
+    flanks and the tip edges: the backlash is the geometry's, ``mesh.backlash`` is not used) and the pair
+    compliance, damped per pair with the one ``beta`` of :func:`reducer.mesh.damping_per_stiffness`; the force on
+    each body is the sum of the contacts' forces along their own normals. ``"ltca_linear"``: the LTCA
+    linearised about the case's load per plate along the line of action, ``F = k_t(psi) (delta - e(psi))`` with
+    ``e = TE(psi) - F_op / k_t(psi)`` (its tangent stiffness and loaded TE at the operating load,
+    :func:`ltca_tables`; constant damping ``c_m``). Both need a load > 0. ``overrides`` replace any
+    :class:`ModelParams` field (tests use them, e.g.
+    ``omega_c=0`` or ``c_pb=0``).
     """
     from lumped import stiffness as stiff  # local: stiffness imports this module's names
 
@@ -184,8 +197,17 @@ def build_params(
             raise DesignError(f"ishikawa_scaling {ishikawa_scaling!r} is not allowed; one of ('mean', 'none')")
         n_table = cyc.pairs.astype(float)
     te_table = np.zeros(1)
-    if model == "ltca":
+    beta = 0.0
+    if model == "ltca_linear":
         k_mean, k_table, te_table, n_table = ltca_tables(design, case)
+        c_mesh = mesh_damping(design, model=damping_model, mesh_stiffness=k_mean)
+    elif model == "ltca":
+        k_mean = ltca_tables(design, case)[0]  # the mean tangent stiffness at the load: modal analysis, statics
+        beta = damping_per_stiffness(design, case, model=damping_model)
+        c_mesh = beta * k_mean  # the damping at that stiffness (modal analysis, damping matrix)
+    else:
+        c_mesh = mesh_damping(design, model=damping_model)
+    pair_model = ltca.design_model(design)  # the tooth pairs (used by model 4; one type for every model)
     values = dict(
         n_plates=n,
         m_w=design.output_gear.mass_kg,
@@ -207,7 +229,7 @@ def build_params(
         c_pb=design.planetary_bearing.damping_N_s_per_m,
         clr_pb=design.planetary_bearing.radial_clearance_m,
         k_mesh=k_mean,
-        c_mesh=mesh_damping(design, model=damping_model, mesh_stiffness=k_mean if model == "ltca" else None),
+        c_mesh=c_mesh,
         b_h=mesh.backlash_m / 2.0,
         stiff_model=STIFFNESS_MODELS[model],
         harmonics=np.asarray(mesh.stiffness_harmonics if model == "harmonic" else (), dtype=float).reshape(-1),
@@ -215,6 +237,10 @@ def build_params(
         k_table=np.ascontiguousarray(k_table, dtype=float),
         n_table=np.ascontiguousarray(n_table, dtype=float),
         te_table=np.ascontiguousarray(te_table, dtype=float),
+        pair_geometry=pair_model.geometry,
+        pair_compliance=pair_model.compliance,
+        plate_turn=np.array([kin.plate_tooth_turn(design, i) for i in range(n)]),
+        mesh_beta=beta,
         te_amp=mesh.transmission_error_m,
         te_phase=np.asarray(mesh.transmission_error_phases_rad, dtype=float),
         omega_c=case.input_speed_rad_per_s,
@@ -227,22 +253,26 @@ def build_params(
     return with_overrides(ModelParams(**values), **overrides)
 
 
-_ARRAY_FIELDS = ("harmonics", "k_table", "n_table", "te_table", "te_phase")
+_ARRAY_FIELDS = ("harmonics", "k_table", "n_table", "te_table", "te_phase", "plate_turn")
+_OBJECT_FIELDS = ("pair_geometry", "pair_compliance")  # numba named tuples, kept as they are
 
 LTCA_POSITIONS = 128
 """Mesh positions per cycle of the LTCA tables of ``stiffness_model = "ltca"`` (converged: docs/ltca.md)."""
 
 
+def _plate_torque(design, case, model: str) -> float:
+    torque = case.load_torque_N_m / design.layout.n_plates
+    if not torque > 0:
+        raise DesignError(f"{case.where}.load_torque: {case.load_torque_N_m!r} N m is not allowed with the "
+                          f"{model!r} mesh stiffness model; it linearises the LTCA about the load, which must be > 0")
+    return torque
+
+
 def ltca_tables(design, case, *, n_positions: int = LTCA_POSITIONS):
     """(k_mean N/m, k_table (n,) k_t / k_mean, te_table (n,) m, n_table (n,) pairs) over one mesh cycle, uniform in
-    the mesh phase, from the LTCA at the case's load per plate (``stiffness_model = "ltca"``)."""
-    from reducer import ltca
-
-    n = design.layout.n_plates
-    torque = case.load_torque_N_m / n
-    if not torque > 0:
-        raise DesignError(f"{case.where}.load_torque: {case.load_torque_N_m!r} N m is not allowed with the 'ltca' "
-                          "mesh stiffness model; it linearises the LTCA about the load, which must be > 0")
+    the mesh phase, from the LTCA at the case's load per plate (``stiffness_model = "ltca_linear"``; the statics
+    of :mod:`comparison.statics` takes its mean stiffness and offset for either LTCA model)."""
+    torque = _plate_torque(design, case, "ltca_linear")
     cyc = ltca.mesh_cycle(ltca.design_model(design), [torque], n_positions=n_positions)
     k_t = cyc.k_tangent[:, 0]
     f_op = torque / cyc.rb1
@@ -267,7 +297,7 @@ def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
     if values["harmonics"].size == 0:
         values["harmonics"] = np.zeros(1)
     for key in ModelParams._fields:
-        if key not in _ARRAY_FIELDS and key not in _INT_FIELDS:
+        if key not in _ARRAY_FIELDS and key not in _OBJECT_FIELDS and key not in _INT_FIELDS:
             values[key] = float(values[key])
     for key in _INT_FIELDS:
         values[key] = int(values[key])
@@ -366,12 +396,14 @@ def _radial_dead_zone(ux, uy, clearance):
 def evaluate(t, q, v, p):
     """Generalised forces and the force elements at time t.
 
-    ``q``, ``v``: (n_dof,) deviations and their rates. Returns ``(gen, mesh_f, mesh_d, bearing, contacts)``:
+    ``q``, ``v``: (n_dof,) deviations and their rates. Returns ``(gen, mesh_f, mesh_d, bearing, contacts, mesh_w)``:
     ``gen`` (n_dof,) generalised forces (bearings, meshes, load; not the nominal-motion inertia),
-    ``mesh_f`` (N,) mesh normal force F_i (N), ``mesh_d`` (N,) deflection delta_i - e_i (m),
-    ``bearing`` (1 + 2N, 2) force of each bearing on its body (world frame, order of :func:`bearing_names`),
-    ``contacts`` (N,) tooth pairs in contact (0 when the backlash is open). With the free support crank
-    ``gen[-1]`` is the torque of the support bearings on the support crank.
+    ``mesh_f`` (N,) mesh normal force F_i (N; the sum of the contact normal forces for the tooth-pair mesh),
+    ``mesh_d`` (N,) deflection delta_i - e_i (m), ``bearing`` (1 + 2N, 2) force of each bearing on its body
+    (world frame, order of :func:`bearing_names`), ``contacts`` (N,) tooth pairs in contact (0 when the backlash
+    is open; contacts carrying load for the tooth-pair mesh), ``mesh_w`` (N, 3) each mesh's force on W (x, y; N)
+    and torque on W about its axis (N m). With the free support crank ``gen[-1]`` is the torque of the support
+    bearings on the support crank.
     """
     n = p.n_plates
     n_dof = dof_count(p)
@@ -384,6 +416,9 @@ def evaluate(t, q, v, p):
     mesh_d = np.zeros(n)
     contacts = np.zeros(n)
     bearing = np.zeros((1 + 2 * n, 2))
+    law = np.zeros(6)
+    mesh_w = np.zeros((n, 3))
+    table = np.empty((PAIR_MAX_CONTACTS if p.stiff_model == 4 else 1, N_COLUMNS))
     # output shaft bearings
     fx, fy, on = _radial_dead_zone(q[0], q[1], p.clr_out)
     bx = -p.k_out * fx - on * p.c_out * v[0]
@@ -418,18 +453,39 @@ def evaluate(t, q, v, p):
             e_t, de_t = periodic_table(p.te_table, psi)
             e += e_t
             de += de_t * p.z2 * w_c
-        f, on = _dead_zone(delta - e, p.b_h)
-        k = p.k_mesh * mesh_stiffness_factor(p, psi)
-        force = k * f + on * p.c_mesh * (ddelta - de)
-        mesh_f[i] = force
+        if p.stiff_model == 4:
+            # the LTCA's tooth pairs at the state: exact gaps, pair compliance, damping per pair (reducer.ltca);
+            # Eq. 7's TE enters as a turn -e / r_b1 of W
+            ph = th_c + phase
+            cph, sph = math.cos(ph), math.sin(ph)
+            mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1],
+                              p.ratio * th_c + q[2] - e / p.rb1, v[0], v[1], p.ratio * w_c + v[2] - de / p.rb1,
+                              p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2],
+                              -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
+                              PAIR_WINDOW_TEETH, p.mesh_beta, table, law)
+            mesh_f[i] = law[4]
+            contacts[i] = law[5]
+            mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
+            gen[0] += law[0]
+            gen[1] += law[1]
+            gen[2] += law[2]
+            gen[j] -= law[0]
+            gen[j + 1] -= law[1]
+            gen[j + 2] += law[3]
+        else:
+            f, on = _dead_zone(delta - e, p.b_h)
+            k = p.k_mesh * mesh_stiffness_factor(p, psi)
+            force = k * f + on * p.c_mesh * (ddelta - de)
+            contacts[i] = on * mesh_pairs(p, psi)
+            mesh_f[i] = force
+            mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = force * nx, force * ny, -p.rb1 * force
+            gen[0] += force * nx
+            gen[1] += force * ny
+            gen[2] -= p.rb1 * force
+            gen[j] -= force * nx
+            gen[j + 1] -= force * ny
+            gen[j + 2] += p.rb2 * force
         mesh_d[i] = delta - e
-        contacts[i] = on * mesh_pairs(p, psi)
-        gen[0] += force * nx
-        gen[1] += force * ny
-        gen[2] -= p.rb1 * force
-        gen[j] -= force * nx
-        gen[j + 1] -= force * ny
-        gen[j + 2] += p.rb2 * force
         # the plate's two bearings: input hole at +l_b, support hole at -l_b
         for side in range(2):
             sgn = 1.0 - 2.0 * side
@@ -459,7 +515,7 @@ def evaluate(t, q, v, p):
             if side == 1 and p.support_free == 1:
                 # the reaction -B on the pin, through the pin's virtual displacement a_w (-sin, cos) d phi_s
                 gen[i_s] += p.a_w * (bx * sp - by * cp)
-    return gen, mesh_f, mesh_d, bearing, contacts
+    return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
 
 
 @register_jitable

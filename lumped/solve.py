@@ -244,7 +244,7 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
 @numba.njit(cache=True)
 def postprocess_compiled(t, Y, p):
     """Force elements and accelerations at each sample: shapes (n_t, N), (n_t, N), (n_t, 1+2N, 2), (n_t, N),
-    (n_t, n_dof)."""
+    (n_t, n_dof), (n_t, N, 3) (each mesh's force and torque on W)."""
     n_t = t.size
     n = p.n_plates
     n_dof = model.dof_count(p)
@@ -253,16 +253,18 @@ def postprocess_compiled(t, Y, p):
     bear = np.empty((n_t, 1 + 2 * n, 2))
     cont = np.empty((n_t, n))
     acc = np.empty((n_t, n_dof))
+    mesh_w = np.empty((n_t, n, 3))
     for k in range(n_t):
         q = Y[k, :n_dof].copy()
         v = Y[k, n_dof:].copy()
-        gen, f, d, b, c = model.evaluate(t[k], q, v, p)
+        gen, f, d, b, c, w = model.evaluate(t[k], q, v, p)
         mesh_f[k] = f
         mesh_d[k] = d
         bear[k] = b
         cont[k] = c
+        mesh_w[k] = w
         acc[k] = model.acceleration(t[k], q, v, p)
-    return mesh_f, mesh_d, bear, cont, acc
+    return mesh_f, mesh_d, bear, cont, acc, mesh_w
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -504,7 +506,7 @@ def run(
     n_t = int(round(case.duration_s * sample_rate_hz)) + 1
     t = np.linspace(0.0, n_t - 1, n_t) / sample_rate_hz
     Y, info = integrate(p, t, method=method, rtol=rtol, substeps=substeps, progress=progress)
-    mesh_f, mesh_d, bear, cont, acc = postprocess_compiled(t, Y, p)
+    mesh_f, mesh_d, bear, cont, acc, mesh_w = postprocess_compiled(t, Y, p)
     n_dof = model.dof_count(p)
     q, v = Y[:, :n_dof], Y[:, n_dof:]
     ramp = kin.step_ramp(t, p.ramp_time)
@@ -523,9 +525,9 @@ def run(
         "output_speed": p.ratio * omega + v[:, 2],
         "output_acceleration": p.ratio * alpha_c + acc[:, 2],
         "mesh_force": mesh_f,
-        "mesh_force_vector": mesh_f[:, :, None] * normals,
-        "mesh_force_tangential": mesh_f,  # the whole force lies on the line of action, tangent to the base circle
-        "mesh_torque": -p.rb1 * mesh_f,
+        "mesh_force_vector": mesh_w[:, :, :2],  # the Table-2 meshes: mesh_f along the line of action
+        "mesh_force_tangential": -mesh_w[:, :, 2] / p.rb1,  # the equivalent force on the base circle
+        "mesh_torque": mesh_w[:, :, 2],
         "mesh_deflection": mesh_d,
         "active_contacts": cont,
         "bearing_force": bear,

@@ -127,7 +127,7 @@ class BearingSpec:
             raise DesignError(f"{w}.count: {self.count!r} is not allowed; must be an integer >= 1")
 
 
-MESH_STIFFNESS_MODELS = ("constant", "harmonic", "ishikawa", "ltca")
+MESH_STIFFNESS_MODELS = ("constant", "harmonic", "ishikawa", "ltca", "ltca_linear")
 MESH_DAMPING_MODELS = ("table", "ratio")
 
 

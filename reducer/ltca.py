@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 from reducer import kinematics as kin
 from reducer.compliance import PairCompliance, pair_compliance, pair_compliance_model
@@ -38,6 +39,7 @@ from reducer.errors import DesignError
 from reducer.gears import InternalPair
 from reducer.tooth_contact import (
     C_ARM1,
+    C_ARM2,
     C_FX,
     C_FY,
     C_GAP,
@@ -78,21 +80,27 @@ def ltca_model(design, *, beam_points: int = 400, foundation: bool = True) -> LT
 
 
 @njit(cache=True)
-def _table(m, theta_c, dtheta, gap_max, out):
+def _table(m, theta_c, dtheta, gap_max, out, pose):
+    """The contacts and compliances with W turned by ``dtheta`` and the plate's centre displaced by ``pose[0]``
+    along the line of action's normal ``n``, ``pose[1]`` along ``t`` and turned by ``pose[2]`` (:class:`MeshLaw`;
+    zeros: the LTCA's nominal plate)."""
     g = m.geometry
-    x2 = m.a_w * math.cos(theta_c)
-    y2 = m.a_w * math.sin(theta_c)
+    beta = theta_c + math.pi - math.acos((g.rb2 - g.rb1) / m.a_w)
+    sb, cb = math.sin(beta), math.cos(beta)
+    x2 = m.a_w * math.cos(theta_c) + pose[0] * sb + pose[1] * cb
+    y2 = m.a_w * math.sin(theta_c) - pose[0] * cb + pose[1] * sb
     th1 = m.ratio * theta_c + dtheta
+    gamma = m.gamma0 + pose[2]
     win = np.empty((2, 2), dtype=np.int64)
     for r in range(2):
         win[r, 0], win[r, 1] = 0, g.z1 - 1
-    n = mesh_contacts(g, 0.0, 0.0, th1, x2, y2, m.gamma0, win, gap_max, out, np.zeros((2, 1)), -1.0)
+    n = mesh_contacts(g, 0.0, 0.0, th1, x2, y2, gamma, win, gap_max, out, np.zeros((2, 1)), -1.0)
     lam = np.empty(n)
     for c in range(n):
         j = int(out[c, C_J])
         k = int(out[c, C_K])
         phi1 = th1 + j * g.pitch1 + g.dev1[j]
-        phi2 = m.gamma0 + k * g.pitch2 + g.dev2[k]
+        phi2 = gamma + k * g.pitch2 + g.dev2[k]
         lam[c] = pair_compliance(m.compliance, 0.0, 0.0, phi1, x2, y2, phi2, out[c, C_PX], out[c, C_PY],
                                  out[c, C_FX], out[c, C_FY])
     return n, lam
@@ -149,10 +157,10 @@ def _balance(gap, arm, lam, torque):
 
 
 @njit(cache=True)
-def _solve(m, theta_c, torque, gap_max, out):
+def _solve(m, theta_c, torque, gap_max, out, pose):
     d = 0.0
     for _ in range(8):
-        n, lam = _table(m, theta_c, d, gap_max, out)
+        n, lam = _table(m, theta_c, d, gap_max, out, pose)
         gap = out[:n, C_GAP].copy()
         arm = out[:n, C_ARM1].copy()
         dd = _balance(gap, arm, lam, torque)
@@ -161,7 +169,7 @@ def _solve(m, theta_c, torque, gap_max, out):
         d += dd
         if abs(dd) < 1e-12:
             break
-    n, lam = _table(m, theta_c, d, gap_max, out)
+    n, lam = _table(m, theta_c, d, gap_max, out, pose)
     return d, n, lam
 
 
@@ -187,10 +195,11 @@ class PositionSolution:
         return len({(int(j), int(k)) for j, k in zip(self.contacts[on, C_J], self.contacts[on, C_K], strict=True)})
 
 
-def solve_position(model: LTCAModel, theta_c: float, torque: float) -> PositionSolution:
-    """LTCA at crank angle ``theta_c`` (rad) with ``torque`` (N m) on W from this plate's mesh."""
+def solve_position(model: LTCAModel, theta_c: float, torque: float, *, pose=(0.0, 0.0, 0.0)) -> PositionSolution:
+    """LTCA at crank angle ``theta_c`` (rad) with ``torque`` (N m) on W from this plate's mesh; ``pose``: the
+    plate displaced from nominal (along ``n`` m, along ``t`` m, turned rad; :class:`MeshLaw`)."""
     out = np.empty((MAX_CONTACTS, N_COLUMNS))
-    d, n, lam = _solve(model, float(theta_c), float(torque), GAP_WINDOW_M, out)
+    d, n, lam = _solve(model, float(theta_c), float(torque), GAP_WINDOW_M, out, np.asarray(pose, dtype=float))
     if not np.isfinite(d):
         raise DesignError(f"LTCA: no tooth pair can carry {torque:g} N m at crank angle {theta_c:g} rad")
     table = out[:n].copy()
@@ -211,7 +220,7 @@ def _cycle(m, thetas, torques, gap_max):
     out = np.empty((MAX_CONTACTS, N_COLUMNS))
     for a in range(n_p):
         for b in range(n_t):
-            d, n, lam = _solve(m, thetas[a], torques[b], gap_max, out)
+            d, n, lam = _solve(m, thetas[a], torques[b], gap_max, out, np.zeros(3))
             te[a, b] = m.rb1 * d
             k = 0.0
             total = 0.0
@@ -339,3 +348,59 @@ def load_share_points(model: LTCAModel, torque: float, *, n_positions: int = 64)
         rows["pair"].append(((j - ref + model.z1 // 2) % model.z1 - model.z1 // 2).astype(int))
         rows["theta_c"].append(np.full(on.sum(), th))
     return {k: np.concatenate(v) for k, v in rows.items()}
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The LTCA's pair law at a moving state (lumped.model, stiffness_model = "ltca")
+# ---------------------------------------------------------------------------------------------------------------
+
+PAIR_WINDOW_TEETH = 14
+"""Teeth examined before the pitch-point direction for the drive flanks (after it for the coast flanks) by
+:func:`mesh_forces`: at 2.7x the shipped load the loaded teeth lie 1-9 pitches before it (both designs)."""
+PAIR_MAX_CONTACTS = 256
+
+
+@register_jitable
+def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out):
+    """The tooth forces between W (centre ``(x1, y1)``, turn ``th1``, velocity ``(v1x, v1y)``, angular velocity
+    ``w1``) and one plate's gear (centre ``(x2, y2)``, tooth 0 turned by ``th2``, ``(v2x, v2y)``, ``w2``) into
+    ``out`` (6,): force on W (x, y), torque on W about its centre, torque on the plate about its gear centre, the
+    sum of the contact normal forces, the contacts carrying load. ``table``: scratch (PAIR_MAX_CONTACTS,
+    N_COLUMNS).
+
+    The LTCA's pair law with the dynamic approach in place of the static one: every contact of the window
+    (:func:`reducer.tooth_contact.mesh_contacts`: both flanks, tip edges, exact gaps at the pose) with a negative
+    gap carries ``F = (-gap + beta v_c) / lambda`` along its normal when that is positive, ``lambda`` the pair
+    compliance at the point (:func:`reducer.compliance.pair_compliance`), ``v_c`` the closing speed of the two
+    material points, ``beta`` (s) the damping per unit stiffness (:func:`reducer.mesh.damping_per_stiffness`). The
+    same law as the involute contact of :mod:`mbsim.involute`, which applies it to MuJoCo's bodies."""
+    for q in range(6):
+        out[q] = 0.0
+    psi = math.atan2(y1 - y2, x1 - x2)  # from the plate's gear centre towards W's (the pitch-point direction)
+    jc = int(math.floor((psi - th1) / g.pitch1 + 0.5))
+    win = np.empty((2, 2), dtype=np.int64)
+    win[0, 0], win[0, 1] = jc - window, jc + 1
+    win[1, 0], win[1, 1] = jc - 1, jc + window
+    nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, np.zeros((2, 1)), -1.0)
+    for c in range(nc):
+        gap = table[c, C_GAP]
+        if gap >= 0.0:
+            continue
+        j = int(table[c, C_J])
+        k = int(table[c, C_K])
+        px, py = table[c, C_PX], table[c, C_PY]
+        fx, fy = table[c, C_FX], table[c, C_FY]
+        lam = pair_compliance(pc, x1, y1, th1 + j * g.pitch1 + g.dev1[j], x2, y2, th2 + k * g.pitch2 + g.dev2[k],
+                              px, py, fx, fy)
+        u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
+        u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
+        closing = -((u1x - u2x) * fx + (u1y - u2y) * fy)
+        f = (-gap + beta * closing) / lam
+        if f <= 0.0:
+            continue
+        out[0] += f * fx
+        out[1] += f * fy
+        out[2] += f * table[c, C_ARM1]
+        out[3] += f * table[c, C_ARM2]
+        out[4] += f
+        out[5] += 1.0

@@ -67,7 +67,7 @@ def test_evaluate_deflection_and_mesh_phase(any_design):
         q = rng.normal(size=n_dof) * 1e-5
         v = np.zeros(n_dof)
         theta_c = p.omega_c * kin.step_ramp_integral(t, p.ramp_time)
-        _, force, defl, _, _ = model.evaluate(t, q, v, p)
+        _, force, defl, *_ = model.evaluate(t, q, v, p)
         g = model.mesh_gradients(p, theta_c)
         assert np.allclose(defl, g @ q, rtol=1e-12, atol=1e-20)
         for i in range(p.n_plates):
@@ -110,7 +110,7 @@ def test_backlash_dead_zone_eq8(design):
     g = model.mesh_gradients(p, 0.0)
     for scale, expect in ((0.5, 0.0), (2.0, 1.0)):
         q = g[0] / (g[0] @ g[0]) * b_h * scale  # deflection of plate 0 = scale * b_h
-        _, force, defl, _, contacts = model.evaluate(1.0, q, np.zeros(n_dof), p)
+        _, force, defl, _, contacts, _ = model.evaluate(1.0, q, np.zeros(n_dof), p)
         assert defl[0] == pytest.approx(scale * b_h)
         assert force[0] == pytest.approx(expect * p.k_mesh * (scale - 1) * b_h, abs=1e-9)
         assert contacts[0] == expect

@@ -1,4 +1,5 @@
-"""``stiffness_model = "ltca"``: the lumped mesh takes its stiffness and loaded TE from the LTCA (reducer.ltca)."""
+"""``stiffness_model = "ltca_linear"``: the lumped mesh takes its stiffness and loaded TE from the LTCA (reducer.ltca),
+linearised about the load along the line of action."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ def design():
 
 def test_tables_reproduce_the_ltca_at_the_operating_load(design):
     case = design.case("vp360")
-    p = model.build_params(design, case, stiffness_model="ltca")
+    p = model.build_params(design, case, stiffness_model="ltca_linear")
     cyc = ltca.mesh_cycle(ltca.design_model(design), [case.load_torque_N_m / 3], n_positions=model.LTCA_POSITIONS)
     k = p.k_mesh * p.k_table
     f_op = case.load_torque_N_m / 3 / p.rb1
@@ -34,9 +35,9 @@ def test_slow_run_follows_the_ltca_te(design):
     (kinks of the tangent stiffness) brief transients of the kHz modes reach 1.3%: the peak bound is 2%."""
     case = design.case("vp360").with_changes(input_speed_rad_per_s=20 * 2 * np.pi / 60, duration_s=0.6,
                                              ramp_time_s=0.2)
-    res = solve.run(design, case, case_name="slow", stiffness_model="ltca", support_crank="prescribed")
+    res = solve.run(design, case, case_name="slow", stiffness_model="ltca_linear", support_crank="prescribed")
     ds = res.dataset if hasattr(res, "dataset") else res
-    p = model.build_params(design, case, stiffness_model="ltca")
+    p = model.build_params(design, case, stiffness_model="ltca_linear")
     t = ds["time"].values
     sel = t > 0.35
     theta_c = ds["crank_angle"].values[sel]

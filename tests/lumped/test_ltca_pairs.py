@@ -1,0 +1,86 @@
+"""``stiffness_model = "ltca"``: the lumped mesh is the LTCA's tooth pairs evaluated at the state
+(reducer.ltca.mesh_forces): at the LTCA's own pose it carries the LTCA's torque, its damping is the LTCA's
+tangent stiffness times beta, and a run carries the load through the teeth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lumped import model, solve
+from reducer import ltca
+from reducer.design import load_design, shipped_designs
+from reducer.kinematics import speed_ratio
+
+
+@pytest.fixture(scope="module", params=[p.name for p in shipped_designs()])
+def design(request):
+    return load_design(next(p for p in shipped_designs() if p.name == request.param))
+
+
+def _state_at(p, theta_c):
+    """(t, q, v) with the crank at ``theta_c`` (no ramp) and every deviation zero."""
+    n_dof = model.dof_count(p)
+    return theta_c / p.omega_c, np.zeros(n_dof), np.zeros(n_dof)
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.31, 0.77])
+@pytest.mark.parametrize("scale", [0.5, 1.0])
+def test_the_ltca_pose_carries_the_ltca_torque(design, fraction, scale):
+    """Plate 0 at crank angle theta_c (a fraction of a mesh cycle), W turned by the LTCA's dtheta at that angle
+    and load, the plates at their nominal poses, no damping: the mesh's torque on W is the LTCA's torque to 1e-9
+    and its normal-force sum the LTCA's loads (the same pairs, gaps and compliances)."""
+    case = design.case("vp360")
+    p = model.build_params(design, case, stiffness_model="ltca", support_crank="prescribed", ramp_time=0.0,
+                           mesh_beta=0.0)
+    m = ltca.design_model(design)
+    torque = scale * case.load_torque_N_m / design.layout.n_plates
+    theta_c = fraction * 2 * math.pi / m.z2
+    sol = ltca.solve_position(m, theta_c, torque)
+    t, q, v = _state_at(p, theta_c)
+    q[2] = sol.dtheta
+    _, mesh_f, _, _, contacts, mesh_w = model.evaluate(t, q, v, p)
+    assert mesh_w[0, 2] == pytest.approx(-torque, rel=1e-9)
+    assert mesh_f[0] == pytest.approx(sol.load.sum(), rel=1e-9)
+    assert contacts[0] == np.count_nonzero(sol.load > 0)
+    if design.output_gear.teeth % design.layout.n_plates == 0:  # every plate at the same mesh phase (z1 = 63)
+        np.testing.assert_allclose(mesh_w[:, 2], -torque, rtol=1e-9)
+
+
+def test_damping_is_beta_times_the_ltca_tangent_stiffness(design):
+    """W turning at a small rate u / r_b1 relative to the plates closes every flank at about u: the torque on W
+    changes by -beta k_t r_b1 u, k_t the LTCA's tangent stiffness at that pose (to 1%: tip-edge contacts close
+    at their own rate)."""
+    case = design.case("vp360")
+    p = model.build_params(design, case, stiffness_model="ltca", support_crank="prescribed", ramp_time=0.0,
+                           omega_c=1e-6)  # the nominal motion at rest: only the deviation's rate closes the teeth
+    m = ltca.design_model(design)
+    torque = case.load_torque_N_m / design.layout.n_plates
+    theta_c = 0.4 * 2 * math.pi / m.z2
+    sol = ltca.solve_position(m, theta_c, torque)
+    t, q, v = _state_at(p, theta_c)
+    q[2] = sol.dtheta
+    base = model.evaluate(t, q, v, p)[5][0, 2]
+    u = 1e-4  # m/s
+    v[2] = u / p.rb1
+    damped = model.evaluate(t, q, v, p)[5][0, 2]
+    assert p.mesh_beta > 0
+    assert damped - base == pytest.approx(-p.mesh_beta * sol.stiffness_tangent * p.rb1 * u, rel=1e-2)
+
+
+def test_run_carries_the_load_through_the_teeth(design):
+    """A run of the case's short span: the meshes' mean torque on W balances the load (0.1%), the mean output
+    speed is the kinematic one, and the mean normal-force sum per plate is at least T / (N r_b1) (tip-edge contacts
+    push off the line of action), within 0.5% of it."""
+    case = design.case("vp360").with_changes(duration_s=0.3)
+    ds = solve.run(design, case, case_name="short", stiffness_model="ltca", support_crank="free")
+    s = solve.steady_summary(ds)
+    assert s["mean_mesh_torque_Nm"] == pytest.approx(case.load_torque_N_m, rel=1e-3)
+    kinematic = speed_ratio(design) * case.input_speed_rad_per_s * 30 / math.pi  # -(z2 - z1) / z1, in r/min
+    assert s["mean_output_speed_rpm"] == pytest.approx(kinematic, rel=1e-4)
+    p = model.build_params(design, case, stiffness_model="ltca")
+    f_line = case.load_torque_N_m / design.layout.n_plates / p.rb1
+    for f in s["mesh_force_mean_N"]:
+        assert f_line <= f <= 1.005 * f_line
