@@ -203,6 +203,56 @@ def _assemble(design, case, theta_c: float, *, include_inertia: bool, support_cr
     return K, f, G, bearings, normals, pins
 
 
+MESH_MODELS = ("spring", "tooth_pairs")
+NEWTON_TOL_M = 1e-13  # the tooth-pair statics stops when no coordinate moves by more (m, or rad x 0.1 m)
+
+
+def _tooth_pair_mesh(design):
+    """``gen(theta_c, q) -> (generalised mesh forces (m,), per-plate (N, 6) of reducer.ltca.mesh_forces)``."""
+    from reducer import ltca
+    from reducer.kinematics import plate_tooth_turn
+
+    model = ltca.design_model(design)
+    n = design.layout.n_plates
+    e = InternalPair.from_design(design).centre_distance
+    turns = np.array([plate_tooth_turn(design, i) for i in range(n)])
+    ratio = speed_ratio(design)
+
+    def gen(theta_c: float, q: np.ndarray):
+        phi = theta_c + np.array([crank_phase(i, n) for i in range(n)])
+        p = OUTPUT_DOFS + PLATE_DOFS * np.arange(n)
+        plates = np.column_stack([e * np.cos(phi) + q[p], e * np.sin(phi) + q[p + 1], turns + q[p + 2]])
+        fm = ltca.static_mesh_forces(model.geometry, model.compliance, q[0], q[1], ratio * theta_c + q[2], plates,
+                                     ltca.PAIR_WINDOW_TEETH)
+        out = np.zeros(q.size)
+        out[:3] = fm[:, :3].sum(axis=0)
+        out[p], out[p + 1], out[p + 2] = -fm[:, 0], -fm[:, 1], fm[:, 3]
+        return out, fm
+
+    return gen
+
+
+def _newton(gen, theta_c: float, K: np.ndarray, f: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Solve ``f - K q + gen(theta_c, q) = 0`` (bearings linear, meshes the tooth pairs) from ``q`` by Newton's
+    method with a finite-difference Jacobian of the meshes (steps 1 nm, 10 nrad)."""
+    steps = np.full(q.size, 1e-9)
+    steps[2::3] = 1e-8
+    steps[-1] = 1e-8  # the support crank's turn
+    for _ in range(30):
+        g0, _ = gen(theta_c, q)
+        r = f - K @ q + g0
+        J = -K.copy()
+        for k in range(q.size):
+            dq = q.copy()
+            dq[k] += steps[k]
+            J[:, k] += (gen(theta_c, dq)[0] - g0) / steps[k]
+        step = np.linalg.solve(J, -r)
+        q = q + step
+        if np.max(np.abs(step * np.where(steps > 1e-9, 0.1, 1.0))) < NEWTON_TOL_M:
+            return q
+    raise DesignError(f"statics: the tooth-pair equilibrium did not converge at crank angle {theta_c:g} rad")
+
+
 def solve_statics(
     design,
     case,
@@ -213,6 +263,7 @@ def solve_statics(
     support_crank: str = "free",
     mesh_stiffness_N_per_m: float | None = None,
     mesh_offset_m: float = 0.0,
+    mesh_model: str = "spring",
 ) -> StaticsResult:
     """Solve the quasi-static model at each crank angle.
 
@@ -226,7 +277,16 @@ def solve_statics(
     meshes as the judged dynamic models have them: ``F = k (delta - offset)``; for the lumped model's LTCA mesh
     the mean tangent stiffness and the mean of its excitation ``e`` (:func:`statics_mesh_of`), so that the
     reference shares the judged models' tooth physics (a mean over the mesh cycle: the statics has no mesh phase).
+
+    ``mesh_model = "tooth_pairs"``: each mesh is the LTCA's tooth pairs at the pose instead
+    (:func:`reducer.ltca.static_mesh_forces`, the judged lumped mesh ``stiffness_model = "ltca"`` and the involute
+    contact's law): the equilibrium is solved by Newton's method from the spring solution, at each crank angle
+    with its own mesh phase (360 crank angles sample 45 phases of the mesh cycle: the crank-order statistics
+    average over them); ``mesh_force`` is then the sum of the contact normal forces and ``mesh_force_vector``
+    their resultant on W, as the solvers report them.
     """
+    if mesh_model not in MESH_MODELS:
+        raise DesignError(f"statics mesh_model: {mesh_model!r} is not allowed; one of {MESH_MODELS}")
     if crank_angles is None:
         if not isinstance(n_angles, int) or n_angles < 1:
             raise DesignError(f"statics n_angles: {n_angles!r} is not allowed; must be an integer >= 1")
@@ -247,15 +307,26 @@ def solve_statics(
     if not (math.isfinite(k_mesh) and k_mesh > 0 and math.isfinite(mesh_offset_m)):
         raise DesignError(f"statics mesh: stiffness {k_mesh!r} N/m and offset {mesh_offset_m!r} m are not allowed; "
                           "the stiffness must be finite and > 0, the offset finite")
+    pairs = _tooth_pair_mesh(design) if mesh_model == "tooth_pairs" else None
     for j, theta in enumerate(crank_angles):
         K, f, G, bearings, normals, pins = _assemble(
             design, case, float(theta), include_inertia=include_inertia, support_crank=support_crank,
             k_mesh=k_mesh, mesh_offset=mesh_offset_m,
         )
         q = np.linalg.solve(K, f)
+        if mesh_model == "tooth_pairs":
+            K_b = K - k_mesh * G.T @ G
+            f_b = f - k_mesh * mesh_offset_m * G.sum(axis=0)
+            if support_crank == "fixed":
+                K_b[-1, -1] = 1.0
+            q = _newton(pairs, float(theta), K_b, f_b, q)
+            fm = pairs(float(theta), q)[1]
+            mesh_force[j] = fm[:, 4]
+            mesh_vec[j] = fm[:, :2]
+        else:
+            mesh_force[j] = k_mesh * (G @ q - mesh_offset_m)
+            mesh_vec[j] = mesh_force[j][:, None] * normals
         disp[j] = q
-        mesh_force[j] = k_mesh * (G @ q - mesh_offset_m)
-        mesh_vec[j] = mesh_force[j][:, None] * normals
         for label, (B, k) in bearings.items():
             bforce[label][j] = -k * (B @ q)
         # the plates push on the input crank pins with minus the force of the bearings on the plates
@@ -278,18 +349,21 @@ def solve_statics(
             "support_crank": support_crank,
             "mesh_stiffness_N_per_m": k_mesh,
             "mesh_offset_m": mesh_offset_m,
+            "mesh_model": mesh_model,
         },
     )
 
 
 def statics_mesh_of(design, case, lumped_options: dict) -> dict:
-    """``solve_statics`` mesh options matching a lumped run's options: for ``stiffness_model = "ltca"`` the mean
-    tangent stiffness of the LTCA at the case's load and the mean of its excitation (``lumped.model.ltca_tables``);
+    """``solve_statics`` mesh options matching a lumped run's options: for ``stiffness_model = "ltca"`` the tooth
+    pairs (``mesh_model = "tooth_pairs"``, started from the spring below); for ``"ltca_linear"`` the mean tangent
+    stiffness of the LTCA at the case's load and the mean of its excitation (``lumped.model.ltca_tables``);
     otherwise none (the design's ``k_m``)."""
     model = lumped_options.get("stiffness_model") or design.mesh.stiffness_model
-    if model != "ltca":
+    if model not in ("ltca", "ltca_linear"):
         return {}
     from lumped.model import ltca_tables
 
     k_mean, _, te_table, _ = ltca_tables(design, case)
-    return {"mesh_stiffness_N_per_m": k_mean, "mesh_offset_m": float(np.mean(te_table))}
+    spring = {"mesh_stiffness_N_per_m": k_mean, "mesh_offset_m": float(np.mean(te_table))}
+    return {**spring, "mesh_model": "tooth_pairs"} if model == "ltca" else spring

@@ -404,3 +404,19 @@ def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, win
         out[3] += f * table[c, C_ARM2]
         out[4] += f
         out[5] += 1.0
+
+
+@njit(cache=True)
+def static_mesh_forces(g, pc, x1, y1, th1, plates, window):
+    """:func:`mesh_forces` at rest for each plate: ``plates`` (N, 3) gear centres and turns, W at ``(x1, y1)``
+    turned by ``th1``; returns (N, 6) (the columns of :func:`mesh_forces`). The quasi-static reference
+    (:mod:`comparison.statics`) solves its equilibrium with it."""
+    n = plates.shape[0]
+    res = np.zeros((n, 6))
+    table = np.empty((PAIR_MAX_CONTACTS, N_COLUMNS))
+    out = np.zeros(6)
+    for i in range(n):
+        mesh_forces(g, pc, x1, y1, th1, 0.0, 0.0, 0.0, plates[i, 0], plates[i, 1], plates[i, 2], 0.0, 0.0, 0.0,
+                    window, 0.0, table, out)
+        res[i] = out
+    return res

@@ -75,6 +75,15 @@ def test_no_check_of_the_shipped_designs_passes_what_zero_would_pass(any_design,
         if m["kind"] == "dynamic":
             assert all(v is not None and v > 0 for v in m["resolution"].values()), m  # measured floors
     assert data["verdict_line"] in printed
+    # issue 11 item 4's targets, like with like: the two judged solvers' mesh band per plate and output-speed
+    # ripple within 15% (measured 1-3%), the statics within 2% of both on every quasi-static metric (measured
+    # 1.6% at most: MuJoCo's output bearing and crank-order line on the shipped design)
+    for key, m in data["metrics"].items():
+        if key.startswith("mesh_force.mesh_band.") or key == "output_speed.ripple_mesh_band":
+            assert m["values"]["mbsim"] == pytest.approx(m["values"]["lumped"], rel=0.15), key
+        if m["kind"] == "quasi_static":
+            for solver in ("lumped", "mbsim"):
+                assert m["values"]["statics"] == pytest.approx(m["values"][solver], rel=0.02), (key, solver)
     table = printed.split("report:")[0]
     assert max(len(line) for line in table.splitlines()) <= 100
 

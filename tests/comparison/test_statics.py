@@ -181,3 +181,46 @@ def test_support_crank_lag_is_the_solvers_mean_lag(design):
     assert mean_lag(held) == 0.0
     assert metrics.statics_statistics(solve_statics(design, case, support_crank="fixed"), design)[
         "support_crank.mean_deviation"] == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.fixture(scope="module")
+def tooth_pair_statics(design, case):
+    from comparison.statics import statics_mesh_of
+
+    angles = np.linspace(0.0, 2 * math.pi, 24, endpoint=False)
+    mesh = statics_mesh_of(design, case, {"stiffness_model": "ltca"})
+    return solve_statics(design, case, crank_angles=angles, **mesh)
+
+
+def test_tooth_pair_statics_balances_the_output(design, case, tooth_pair_statics):
+    """``mesh_model = "tooth_pairs"`` (the judged lumped mesh's statics): at every crank angle the meshes' torque on
+    W is the load torque (Newton converged to 1e-13 m: 1e-9 relative) and their force balances the output
+    bearing; the normal-force sum per plate lies above T / (N r_b1) by the tip-edge contacts' obliquity (<0.5%)."""
+    from comparison.statics import _tooth_pair_mesh
+
+    st = tooth_pair_statics
+    assert st.options["mesh_model"] == "tooth_pairs"
+    gen = _tooth_pair_mesh(design)
+    for j, theta in enumerate(st.crank_angle):
+        forces, per_plate = gen(float(theta), st.displacement[j])
+        assert -per_plate[:, 2].sum() == pytest.approx(case.load_torque_N_m, rel=1e-9)
+        np.testing.assert_allclose(per_plate[:, 4], st.mesh_force[j], rtol=1e-12)
+    residual = st.mesh_force_vector.sum(axis=1) + st.bearing_force["output"]
+    assert np.abs(residual).max() < 1e-6 * st.mesh_force.max()
+    mean = st.mesh_force.mean()
+    assert st.closed_form_mean_mesh_force <= mean <= 1.005 * st.closed_form_mean_mesh_force
+
+
+def test_tooth_pair_statics_is_near_the_spring_statics(design, case, tooth_pair_statics):
+    """The tooth pairs and the mean-tangent spring carry the same loads to within the mesh's off-line-of-action
+    response: bearing loads and the crank-order mesh-force variation within 3% (measured on the shipped design at
+    these 24 crank angles: the output bearing -2.0%, the crank-order line +1.6%; docs/comparison.md)."""
+    from comparison.statics import statics_mesh_of
+
+    mesh = statics_mesh_of(design, case, {"stiffness_model": "ltca_linear"})
+    spring = solve_statics(design, case, crank_angles=tooth_pair_statics.crank_angle, **mesh)
+    a, b = tooth_pair_statics.mean_bearing_load(), spring.mean_bearing_load()
+    for label in a:
+        assert a[label] == pytest.approx(b[label], rel=0.03), label
+    amp = [np.abs(np.fft.rfft(s.mesh_force[:, 0]))[1] for s in (tooth_pair_statics, spring)]
+    assert amp[0] == pytest.approx(amp[1], rel=0.03)
