@@ -5,8 +5,9 @@
 1. One mesh cycle of ``--positions`` positions at the shipped load per plate, after a warm-up (numba compile,
    reported separately): positions per second.
 2. The lumped fast path (numba SDIRK, free support crank) on the vp360 case with ``stiffness_model="harmonic"``
-   (Table 2's k_m with Eq. 9) and ``"ltca"``, the same case and duration, alternating three times each; the
-   LTCA tables are built before the timed runs. Prints both and their ratio (the issue's bound: within 20%).
+   (Table 2's k_m with Eq. 9), ``"ltca_linear"`` (the LTCA linearised along the line of action) and ``"ltca"``
+   (the tooth pairs at the state), the same case and duration, alternating three times each; the parameters are
+   built before the timed runs. Prints each and its ratio to the harmonic one, and the right-hand side's cost.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import argparse
 import platform
 import time
 from datetime import UTC, datetime
+
+import numpy as np
 
 from lumped import model, solve
 from reducer import ltca
@@ -44,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"LTCA: first use (compile or cache load) {compile_s:.2f} s; {args.positions} positions at "
           f"{torque:.1f} N m per plate in {best * 1e3:.1f} ms (best of 5): {args.positions / best:.0f} positions/s")
     params = {sm: model.build_params(design, case, stiffness_model=sm, support_crank="free")
-              for sm in ("harmonic", "ltca")}
+              for sm in ("harmonic", "ltca_linear", "ltca")}
     for sm in params:  # warm-up: compile the integrator for both table shapes
         solve.run(design, case.with_changes(duration_s=0.12), case_name="bench", params=params[sm])
     times = {sm: [] for sm in params}
@@ -53,10 +56,19 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             solve.run(design, case, case_name="bench", params=p)
             times[sm].append(time.perf_counter() - t0)
-    h, lt = min(times["harmonic"]), min(times["ltca"])
-    print(f"lumped fast path, {args.duration:g} s of vp360, free support crank (best of 3): harmonic {h:.3f} s, "
-          f"ltca {lt:.3f} s")
-    print(f"ratio ltca / harmonic: {lt / h:.3f}")
+    h = min(times["harmonic"])
+    print(f"lumped fast path, {args.duration:g} s of vp360, free support crank (best of 3): "
+          + ", ".join(f"{sm} {min(v):.3f} s" for sm, v in times.items()))
+    print("ratio to harmonic: " + ", ".join(f"{sm} {min(v) / h:.2f}" for sm, v in times.items()))
+    n_dof = model.dof_count(params["ltca"])
+    y = np.zeros(2 * n_dof)
+    for sm in ("harmonic", "ltca"):
+        solve.rhs_compiled(1.0, y, params[sm])
+        t0 = time.perf_counter()
+        for _ in range(2000):
+            solve.rhs_compiled(1.0, y, params[sm])
+        print(f"right-hand side, {sm}: {(time.perf_counter() - t0) / 2000 * 1e6:.1f} us per call (2000 calls, "
+              "from Python)")
     return 0
 
 
