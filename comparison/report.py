@@ -546,7 +546,8 @@ def _variant_lines(result: dict, meta: dict) -> list[str]:
     contact = {"mesh": "MuJoCo colliding the tooth prisms, calibrated to k_m",
                "planar": "the same tooth pieces collided in the plane, mbsim/planar.py",
                "involute": "the involute contact: the LTCA's tooth pairs and compliance"}
-    mesh = {"ltca": "LTCA mesh (tooth geometry and compliance)",
+    mesh = {"ltca": "the LTCA's tooth pairs evaluated at the state (the involute contact's law)",
+            "ltca_linear": "the LTCA linearised about the load along the line of action",
             "harmonic": "Table 2 mesh k_m with the assumed Eq. 9 ripple", "constant": "Table 2 mesh k_m",
             "ishikawa": "Ishikawa mesh shape scaled to k_m"}
     if variant:
