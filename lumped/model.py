@@ -54,7 +54,7 @@ from reducer import ltca
 from reducer.design import MESH_DAMPING_MODELS
 from reducer.errors import DesignError
 from reducer.gears import InternalPair
-from reducer.ltca import PAIR_MAX_CONTACTS, PAIR_WINDOW_TEETH, mesh_forces
+from reducer.ltca import PAIR_MAX_CONTACTS, PAIR_SLACK_SAFETY, PAIR_WINDOW_TEETH, mesh_forces, mesh_travel
 from reducer.mesh import damping_per_stiffness, mesh_damping  # shared with mbsim; re-exported
 from reducer.tooth_contact import N_COLUMNS
 
@@ -137,6 +137,11 @@ class ModelParams(NamedTuple):
     pair_geometry: object  # reducer.tooth_contact.PairGeometry (model 4)
     pair_compliance: object  # reducer.compliance.PairCompliance (model 4)
     plate_turn: np.ndarray  # (N,) gamma_i: each plate's teeth turned from its bearing holes, rad (model 4)
+    pair_reach: float  # bound on a contact point's distance from W's centre, m (model 4's skipping)
+    pair_slack: np.ndarray  # (N, 2, z1) scratch of the exact skipping (reducer.tooth_contact.mesh_contacts)
+    pair_state: np.ndarray  # (N, 8) per plate: the last call's poses (6), the travel sum acc, started (0/1);
+    # acc < 0 turns the skipping off (model 4). Evaluate updates these in place: the skipping is exact (a tooth
+    # is skipped only while its gap exceeds the travel since it was computed), so the forces do not depend on them
     mesh_beta: float  # mesh damping per unit pair stiffness, s (model 4: reducer.mesh.damping_per_stiffness)
     te_amp: float  # e_r of Eq. 7, m
     te_phase: np.ndarray  # (N,) phi_i of Eq. 7, rad
@@ -240,6 +245,9 @@ def build_params(
         pair_geometry=pair_model.geometry,
         pair_compliance=pair_model.compliance,
         plate_turn=np.array([kin.plate_tooth_turn(design, i) for i in range(n)]),
+        pair_reach=pair.gear2.root_diameter / 2 + pair.centre_distance + 2e-3,
+        pair_slack=np.zeros((n, 2, design.output_gear.teeth)),
+        pair_state=np.zeros((n, 8)),
         mesh_beta=beta,
         te_amp=mesh.transmission_error_m,
         te_phase=np.asarray(mesh.transmission_error_phases_rad, dtype=float),
@@ -255,6 +263,7 @@ def build_params(
 
 _ARRAY_FIELDS = ("harmonics", "k_table", "n_table", "te_table", "te_phase", "plate_turn")
 _OBJECT_FIELDS = ("pair_geometry", "pair_compliance")  # numba named tuples, kept as they are
+_SCRATCH_FIELDS = {"pair_slack": 3, "pair_state": 2}  # float arrays of that many dimensions (model 4's skipping)
 
 LTCA_POSITIONS = 128
 """Mesh positions per cycle of the LTCA tables of ``stiffness_model = "ltca"`` (converged: docs/ltca.md)."""
@@ -294,10 +303,15 @@ def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
     values.update(overrides)
     for key in _ARRAY_FIELDS:
         values[key] = np.ascontiguousarray(values[key], dtype=float).reshape(-1)
+    for key, ndim in _SCRATCH_FIELDS.items():
+        values[key] = np.array(values[key], dtype=float, order="C")  # a copy: each params owns its scratch
+        if values[key].ndim != ndim:
+            raise DesignError(f"{key}: {values[key].ndim}-D array is not allowed; must be {ndim}-D")
     if values["harmonics"].size == 0:
         values["harmonics"] = np.zeros(1)
     for key in ModelParams._fields:
-        if key not in _ARRAY_FIELDS and key not in _OBJECT_FIELDS and key not in _INT_FIELDS:
+        if key not in _ARRAY_FIELDS and key not in _OBJECT_FIELDS and key not in _SCRATCH_FIELDS \
+                and key not in _INT_FIELDS:
             values[key] = float(values[key])
     for key in _INT_FIELDS:
         values[key] = int(values[key])
@@ -458,11 +472,23 @@ def evaluate(t, q, v, p):
             # Eq. 7's TE enters as a turn -e / r_b1 of W
             ph = th_c + phase
             cph, sph = math.cos(ph), math.sin(ph)
-            mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1],
-                              p.ratio * th_c + q[2] - e / p.rb1, v[0], v[1], p.ratio * w_c + v[2] - de / p.rb1,
-                              p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2],
-                              -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
-                              PAIR_WINDOW_TEETH, p.mesh_beta, table, law)
+            th1 = p.ratio * th_c + q[2] - e / p.rb1
+            x2, y2, th2 = p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2]
+            st = p.pair_state[i]
+            acc = -1.0
+            if st[6] >= 0.0:  # the exact skipping (off when acc < 0)
+                if st[7] > 0.0:
+                    st[6] += PAIR_SLACK_SAFETY * mesh_travel(st, q[0], q[1], th1, x2, y2, th2, p.pair_reach)
+                else:  # first call: every tooth examined
+                    p.pair_slack[i, :, :] = 0.0
+                    st[6] = 0.0
+                    st[7] = 1.0
+                acc = st[6]
+            st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
+            mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1],
+                        p.ratio * w_c + v[2] - de / p.rb1, x2, y2, th2,
+                        -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
+                        PAIR_WINDOW_TEETH, p.mesh_beta, table, law, p.pair_slack[i], acc)
             mesh_f[i] = law[4]
             contacts[i] = law[5]
             mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]

@@ -358,15 +358,30 @@ PAIR_WINDOW_TEETH = 14
 """Teeth examined before the pitch-point direction for the drive flanks (after it for the coast flanks) by
 :func:`mesh_forces`: at 2.7x the shipped load the loaded teeth lie 1-9 pitches before it (both designs)."""
 PAIR_MAX_CONTACTS = 256
+PAIR_SLACK_SAFETY = 2.0  # factor on the travel bound between two calls of the lumped mesh (mesh_travel)
 
 
 @register_jitable
-def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out):
+def mesh_travel(prev, x1, y1, th1, x2, y2, th2, reach):
+    """A bound (m) on how far any point of the plate's gear within ``reach`` of W's centre moved relative to W since
+    the poses ``prev`` (6,: x1, y1, th1, x2, y2, th2), to first order: the plate's material point at W's centre
+    relative to W's centre, plus the relative turn times ``reach``. :func:`mesh_forces`'s callers add
+    ``PAIR_SLACK_SAFETY`` times it to their ``acc`` at each call (any order of states: the sum bounds the
+    travel between any two of them)."""
+    d2 = th2 - prev[5]
+    ux = (x2 - prev[3]) - d2 * (y1 - y2) - (x1 - prev[0])
+    uy = (y2 - prev[4]) + d2 * (x1 - x2) - (y1 - prev[1])
+    return math.sqrt(ux * ux + uy * uy) + abs(d2 - (th1 - prev[2])) * reach
+
+
+@register_jitable
+def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack, acc):
     """The tooth forces between W (centre ``(x1, y1)``, turn ``th1``, velocity ``(v1x, v1y)``, angular velocity
     ``w1``) and one plate's gear (centre ``(x2, y2)``, tooth 0 turned by ``th2``, ``(v2x, v2y)``, ``w2``) into
     ``out`` (6,): force on W (x, y), torque on W about its centre, torque on the plate about its gear centre, the
     sum of the contact normal forces, the contacts carrying load. ``table``: scratch (PAIR_MAX_CONTACTS,
-    N_COLUMNS).
+    N_COLUMNS). ``slack`` (2, z1), ``acc``: the exact skipping of teeth that cannot touch
+    (:func:`reducer.tooth_contact.mesh_contacts`; ``acc < 0`` examines every tooth of the window).
 
     The LTCA's pair law with the dynamic approach in place of the static one: every contact of the window
     (:func:`reducer.tooth_contact.mesh_contacts`: both flanks, tip edges, exact gaps at the pose) with a negative
@@ -381,7 +396,7 @@ def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, win
     win = np.empty((2, 2), dtype=np.int64)
     win[0, 0], win[0, 1] = jc - window, jc + 1
     win[1, 0], win[1, 1] = jc - 1, jc + window
-    nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, np.zeros((2, 1)), -1.0)
+    nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
     for c in range(nc):
         gap = table[c, C_GAP]
         if gap >= 0.0:
@@ -415,8 +430,9 @@ def static_mesh_forces(g, pc, x1, y1, th1, plates, window):
     res = np.zeros((n, 6))
     table = np.empty((PAIR_MAX_CONTACTS, N_COLUMNS))
     out = np.zeros(6)
+    no_slack = np.zeros((2, 1))
     for i in range(n):
         mesh_forces(g, pc, x1, y1, th1, 0.0, 0.0, 0.0, plates[i, 0], plates[i, 1], plates[i, 2], 0.0, 0.0, 0.0,
-                    window, 0.0, table, out)
+                    window, 0.0, table, out, no_slack, -1.0)
         res[i] = out
     return res

@@ -84,3 +84,18 @@ def test_run_carries_the_load_through_the_teeth(design):
     f_line = case.load_torque_N_m / design.layout.n_plates / p.rb1
     for f in s["mesh_force_mean_N"]:
         assert f_line <= f <= 1.005 * f_line
+
+
+def test_skipping_teeth_is_exact(design):
+    """The lumped mesh skips teeth whose gap exceeds the relative travel since it was computed (the involute
+    contact's exact skipping, the travel summed over the calls in whatever order the integrator makes them): a run
+    with it is bit-identical to one that examines every tooth of the window at every call."""
+    case = design.case("vp360").with_changes(duration_s=0.15)
+    p = model.build_params(design, case, stiffness_model="ltca", support_crank="free")
+    off = p.pair_state.copy()
+    off[:, 6] = -1.0
+    runs = [solve.run(design, case, case_name="skip", params=q)
+            for q in (p, model.with_overrides(p, pair_state=off))]
+    assert runs[0]["mesh_force"].values.std() > 0
+    for name in runs[0].data_vars:
+        np.testing.assert_array_equal(runs[0][name].values, runs[1][name].values, err_msg=name)
