@@ -30,9 +30,11 @@ import mujoco
 import numba
 import numpy as np
 
+from mbsim.measures import measure_row, record_stop, set_drive
 from mbsim.stepping import add_pair_force
 from reducer import ltca
 from reducer.compliance import pair_compliance
+from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
 from reducer.mesh import mesh_damping
@@ -157,6 +159,34 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
     return nstep, touching
 
 
+@numba.njit(cache=True)
+def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g, pc, out_body, plate_body, gamma,
+            lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
+            skip_dt, qpos, qvel, qacc, site_xpos, qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip, warning_number,
+            badqacc, rows, times):
+    """Records ``start .. stop - 1`` of a run in one call (:meth:`mbsim.contacts.base.ToothContact.advance_records`):
+    per record the controls at the interval's mid-time ``t + every dt / 2`` (:func:`mbsim.measures.set_drive`),
+    ``every`` steps of :func:`_steps` (``dt`` the model's timestep, ``skip_dt`` its skipping argument), ``t``
+    advanced by ``dt`` per step done (MuJoCo's ``time += timestep``) into ``times[r]``, the measures into
+    ``rows[r]``; returns ``(index after the last record done, t, touching)``, stopping after a record at which a
+    speed is not finite or :func:`mbsim.measures.record_stop` is true."""
+    touching = 0
+    for r in range(start, stop):
+        set_drive(ctrl, act, drive, t + 0.5 * every * dt)
+        done, touching = _steps(step1, step2, every, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta,
+                                xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
+                                skip_dt, qvel, True)
+        for _ in range(done):
+            t += dt
+        times[r] = t
+        row = rows[r]
+        measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, stats, iq, fq,
+                    col, row)
+        if done < every or record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
+            return r + 1, t, touching
+    return stop, t, touching
+
+
 def damping_per_stiffness(design, case) -> float:
     """``beta = c_m / k_ref`` (s): Table 2's ``c_m`` over its ``k_m`` (``damping_model = "table"``), or Eq. 14's
     ``c_m`` at the LTCA's mean tangent stiffness over that stiffness (``"ratio"``: the mesh mode then has the
@@ -223,6 +253,26 @@ class InvoluteKernel:
                                      data.xpos, data.xmat, data.xipos, data.cvel, data.subtree_com, self.rootid,
                                      data.xfrc_applied, self.stats, self.table, self.slack, self.acc, self.reach,
                                      self._dt(model), data.qvel, True)
+        return done
+
+    def records(self, model: mujoco.MjModel, data: mujoco.MjData, plan, rows, times, start: int, stop: int,
+                step_functions) -> int:
+        """Records ``start .. stop - 1`` in one compiled call (:func:`records`; ``plan`` a
+        :class:`mbsim.measures.RecordPlan`, ``step_functions`` the ctypes ``(mj_step1, mj_step2)``); returns the
+        index after the last record done. ``data.time`` is checked to be the time the loop advanced."""
+        s1, s2 = step_functions
+        d, p = data, plan
+        dt = float(model.opt.timestep)
+        done, t, self.touching = records(
+            s1, s2, model._address, d._address, start, stop, p.every, dt, d.time, d.ctrl, p.act, p.drive,
+            self.geometry, self.compliance, self.out_body, self.plate_body, self.gamma, self.lb, self.window,
+            self.beta, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com, self.rootid, d.xfrc_applied, self.stats,
+            self.table, self.slack, self.acc, self.reach, self._dt(model), d.qpos, d.qvel, d.qacc, d.site_xpos,
+            d.qfrc_spring, d.qfrc_damper, p.iq, p.fq, p.col, p.defl, p.n, p.slip, d.warning.number, p.badqacc, rows,
+            times)
+        if d.time != t:
+            raise SolverError(f"the involute records loop: MuJoCo's time {d.time!r} s differs from the loop's {t!r} s "
+                              "(the steps did not advance the time by the timestep)")
         return done
 
     def forward(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -36,6 +36,7 @@ import numba
 import numpy as np
 
 from mbsim import params, pruning, teeth
+from mbsim.measures import measure_row, record_stop, set_drive
 from mbsim.pruning import PairTable, select_pairs
 from mbsim.stepping import add_pair_force, step_functions
 from reducer.errors import SolverError
@@ -277,6 +278,38 @@ def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos,
     return count, ncand, touching
 
 
+@numba.njit(cache=True)
+def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, count, update_steps, qpos, jc, jw,
+            xpos, xmat, xipos, cvel, subtree_com, xfrc, plate_body, pl_c, centroid, phase, z1, pair_kind, pair_dj,
+            pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid,
+            stiffness, damping, stats, contacts, hints, slack, reach, skip_dt, qvel, qacc, site_xpos, qfrc_spring,
+            qfrc_damper, iq, fq, col, defl, n, slip, warning_number, badqacc, rows, times):
+    """Records ``start .. stop - 1`` of a run in one call (:meth:`mbsim.contacts.base.ToothContact.advance_records`),
+    as :func:`mbsim.involute.records`: per record the controls at ``t + every dt / 2``, ``every`` steps of
+    :func:`_steps`, ``t`` advanced by ``dt`` per step into ``times[r]``, the measures into ``rows[r]``. Returns
+    ``(index after the last record done, t, count, ncand, touching)``; stops after a record at which
+    :func:`mbsim.measures.record_stop` is true, or at once when the candidate array overflowed (``ncand < 0``)."""
+    touching = 0
+    for r in range(start, stop):
+        set_drive(ctrl, act, drive, t + 0.5 * every * dt)
+        count, ncand, touching = _steps(step1, step2, every, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat,
+                                        xipos, cvel, subtree_com, xfrc, plate_body, pl_c, centroid, phase, z1,
+                                        pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c, out_r,
+                                        pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts,
+                                        hints, slack, reach, skip_dt)
+        if ncand < 0:
+            return r, t, count, ncand, touching
+        for _ in range(every):
+            t += dt
+        times[r] = t
+        row = rows[r]
+        measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, stats, iq, fq,
+                    col, row)
+        if record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
+            return r + 1, t, count, ncand, touching
+    return stop, t, count, ncand, touching
+
+
 class PlanarContact:
     """The tooth contact of one compiled model (built with ``BuildOptions(contact_model="planar")``;
     :mod:`mbsim.contacts.planar` adapts it to the contact interface).
@@ -415,6 +448,34 @@ class PlanarContact:
         if ncand < 0:
             raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
         self.ncand = ncand
+
+    def records(self, model: mujoco.MjModel, data: mujoco.MjData, plan, rows, times, start: int,
+                stop: int) -> int | None:
+        """Records ``start .. stop - 1`` in one compiled call (:func:`records`; ``plan`` a
+        :class:`mbsim.measures.RecordPlan`); returns the index after the last record done, None when the compiled
+        loop is off (``use_compiled``) or MuJoCo's step functions are not found."""
+        fns = step_functions() if self.use_compiled else None
+        if fns is None:
+            return None
+        self._allocate()
+        d, p = data, plan
+        dt = float(model.opt.timestep)
+        done, t, self._count, ncand, self.touching = records(
+            *fns, model._address, d._address, start, stop, p.every, dt, d.time, d.ctrl, p.act, p.drive, self._count,
+            self.update_steps, d.qpos, self.jc, self.jw, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com,
+            d.xfrc_applied, self.plate_body, self.pl_c, self.centroid, self.table.phase, self.z1, self.table.kind,
+            self.table.dj, self.table.iv, self.table.niv, self.cand, self.ncand, self.out_v, self.out_n, self.out_c,
+            self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid, self.stiffness,
+            self.damping, self.stats, self.contacts, self.hints, self.slack, self.reach,
+            dt if self.skip else 0.0, d.qvel, d.qacc, d.site_xpos, d.qfrc_spring, d.qfrc_damper, p.iq, p.fq, p.col,
+            p.defl, p.n, p.slip, d.warning.number, p.badqacc, rows, times)
+        if ncand < 0:
+            raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
+        self.ncand = ncand
+        if d.time != t:
+            raise SolverError(f"the planar records loop: MuJoCo's time {d.time!r} s differs from the loop's {t!r} s "
+                              "(the steps did not advance the time by the timestep)")
+        return done
 
     def forward(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """``mj_forward`` with the contact forces of the current state (for measures outside a step)."""

@@ -3,8 +3,10 @@
 :class:`Prototype` builds the spec (:func:`mbsim.builder.build_spec`), compiles it once, and attaches the tooth
 contact model named by ``BuildOptions.contact_model`` (:mod:`mbsim.contacts`); its steps go through that model.
 The per-record measures (frames and signs of :mod:`reducer.frames`, listed in :mod:`mbsim.run`) are computed by
-one compiled function (:func:`_measures`) into a row of :class:`MeasureLayout`: 2.5-6 us a record where the Python
-code took 35-120 us (docs/benchmarks.md); tests/mbsim/test_measures.py checks them against that Python code.
+one compiled function (:func:`mbsim.measures.measure_row`, kept here as ``_measures``) into a row of
+:class:`MeasureLayout`. :meth:`Prototype.advance_records` advances many records at once: in one compiled call when
+the contact model offers it (:meth:`mbsim.contacts.base.ToothContact.advance_records`: the body-force contacts),
+else record by record from Python; the results are the same bits (tests/mbsim/test_records.py).
 """
 
 from __future__ import annotations
@@ -13,11 +15,11 @@ import math
 from dataclasses import dataclass, replace
 
 import mujoco
-import numba
 import numpy as np
 
 from mbsim import builder, contacts
 from mbsim.builder import BuildOptions
+from mbsim.measures import RecordPlan, measure_row
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import speed_ratio, step_ramp
@@ -76,84 +78,7 @@ class MeasureLayout:
                 for k, (sl, shape) in self.columns.items()}
 
 
-@numba.njit(cache=True)
-def _measures(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, sums, iq, fq, col,
-              row):
-    """The measures of the module docstring of :mod:`mbsim.run` into ``row`` (see :meth:`Prototype.measure`).
-
-    ``sums`` (N, 5): the contact model's per-plate sums. ``iq`` (int64): [qpos input_crank, support_crank, output,
-    output_x, output_y, dof input_crank, output, output_x, output_y, load actuator, then per plate i: qpos
-    n{i}_input_rot, n{i}_support_rot, dof n{i}_input_x, _y, n{i}_support_x, _y, centre site, its body, that body's
-    root]; ``fq``: [ratio, a_w, alpha_w, r_b1, r_b2, then the plate phases]; ``col``: the column offsets of
-    :data:`MeasureLayout.NAMES`."""
-    n = sums.shape[0]
-    theta_c = qpos[iq[0]]
-    omega_c = qvel[iq[5]]
-    ratio, a_w, alpha_w, rb1, rb2 = fq[0], fq[1], fq[2], fq[3], fq[4]
-    support = qpos[iq[1]]
-    row[col[0]] = theta_c
-    row[col[1]] = support
-    row[col[2]] = omega_c
-    row[col[3]] = qpos[iq[2]]
-    row[col[4]] = qvel[iq[6]]
-    row[col[5]] = qacc[iq[6]]
-    for i in range(n):
-        row[col[6] + i] = sums[i, 0]
-        row[col[7] + 2 * i] = sums[i, 1]
-        row[col[7] + 2 * i + 1] = sums[i, 2]
-        row[col[8] + i] = -sums[i, 3] / rb1
-        row[col[9] + i] = sums[i, 3]
-        row[col[11] + i] = sums[i, 4]
-    uwx, uwy = qpos[iq[3]], qpos[iq[4]]
-    th_w = qpos[iq[2]] - ratio * theta_c
-    disp, vel, brg = col[13], col[14], col[12]
-    row[disp] = uwx
-    row[disp + 1] = uwy
-    row[disp + 2] = th_w
-    row[vel] = qvel[iq[7]]
-    row[vel + 1] = qvel[iq[8]]
-    row[vel + 2] = qvel[iq[6]] - ratio * omega_c
-    row[brg] = qfrc_spring[iq[7]] + qfrc_damper[iq[7]]
-    row[brg + 1] = qfrc_spring[iq[8]] + qfrc_damper[iq[8]]
-    for i in range(n):
-        b = 10 + 9 * i
-        phi = theta_c + fq[5 + i]
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        s = iq[b + 6]
-        upx = site_xpos[s, 0] - a_w * cphi
-        upy = site_xpos[s, 1] - a_w * sphi
-        th_p = theta_c + qpos[iq[b]]
-        # the site's velocity in the world frame (mj_objectVelocity, flg_local 0): cvel about the root's
-        # subtree centre of mass, moved to the site
-        body, root = iq[b + 7], iq[b + 8]
-        dx = site_xpos[s, 0] - subtree_com[root, 0]
-        dy = site_xpos[s, 1] - subtree_com[root, 1]
-        dz = site_xpos[s, 2] - subtree_com[root, 2]
-        wx, wy, wz = cvel[body, 0], cvel[body, 1], cvel[body, 2]
-        vx = cvel[body, 3] - (dy * wz - dz * wy)
-        vy = cvel[body, 4] - (dz * wx - dx * wz)
-        row[disp + 3 + 3 * i] = upx
-        row[disp + 4 + 3 * i] = upy
-        row[disp + 5 + 3 * i] = th_p
-        row[vel + 3 + 3 * i] = vx - a_w * omega_c * -sphi
-        row[vel + 4 + 3 * i] = vy - a_w * omega_c * cphi
-        row[vel + 5 + 3 * i] = wz
-        beta = phi + math.pi - alpha_w
-        nx, ny = math.sin(beta), -math.cos(beta)
-        row[col[10] + i] = nx * (upx - uwx) + ny * (upy - uwy) + rb1 * th_w - rb2 * th_p
-        for k in range(2):
-            if k == 0:
-                angle = th_p
-            else:
-                angle = support + qpos[iq[b + 1]]
-            dof_x, dof_y = iq[b + 2 + 2 * k], iq[b + 3 + 2 * k]
-            fx = qfrc_spring[dof_x] + qfrc_damper[dof_x]
-            fy = qfrc_spring[dof_y] + qfrc_damper[dof_y]
-            c, sn = math.cos(angle), math.sin(angle)
-            at = brg + 2 * (1 + 2 * i + k)
-            row[at] = c * fx - sn * fy
-            row[at + 1] = sn * fx + c * fy
-    row[col[15]] = ctrl[iq[9]]
+_measures = measure_row  # its former name (tests, benchmarks)
 
 
 class Prototype:
@@ -250,6 +175,36 @@ class Prototype:
         self.contact.advance(m, d, nstep)
         self.check_finite()
 
+    def record_plan(self, every: int, slip: float) -> RecordPlan:
+        """What :meth:`advance_records` needs: ``every`` steps per record, ``slip`` (m) the bound on the mesh
+        deflections beyond which the run stops (:func:`mbsim.run.run`)."""
+        c, act = self.case, self.idx.act
+        return RecordPlan(every=int(every),
+                          drive=np.array([c.input_speed_rad_per_s, c.ramp_time_s, 1.0 * c.load_torque_N_m]),
+                          act=np.array([act["input_drive"], act["input_drive_rate"], act["load"]], dtype=np.int64),
+                          iq=self._iq, fq=self._fq, col=self._col, defl=self.layout.offset["mesh_deflection"],
+                          n=self.n, slip=float(slip), badqacc=int(mujoco.mjtWarning.mjWARN_BADQACC))
+
+    def advance_records(self, rows: np.ndarray, times: np.ndarray, start: int, stop: int, plan: RecordPlan) -> int:
+        """Records ``start .. stop - 1``: for each, :meth:`advance` by ``plan.every`` steps, the time into
+        ``times[r]`` and the measures into ``rows[r]``. Returns the index after the last record done: ``stop``, or
+        earlier after a record at which a check of the run might fail (a mesh deflection beyond ``plan.slip``;
+        a divergence: the caller runs :meth:`check_finite` and the slip test on that record).
+
+        One compiled call when the contact model offers it (:meth:`ToothContact.advance_records`), else record
+        by record (then a divergence raises here, as :meth:`advance` does)."""
+        done = self.contact.advance_records(self.model, self.data, plan, rows, times, start, stop)
+        if done is not None:
+            return done
+        defl = slice(plan.defl, plan.defl + plan.n)
+        for r in range(start, stop):
+            self.advance(plan.every)
+            times[r] = self.data.time
+            row = self.measure_into(rows[r])
+            if np.max(np.abs(row[defl])) > plan.slip:
+                return r + 1
+        return stop
+
     def forward(self) -> None:
         """``mj_forward`` at the current state, with the tooth forces of that state."""
         self.contact.forward(self.model, self.data)
@@ -282,7 +237,7 @@ class Prototype:
     def measure_into(self, row: np.ndarray) -> np.ndarray:
         """The measures at the current state into ``row`` (``layout.width``), compiled; returns ``row``."""
         d = self.data
-        _measures(d.qpos, d.qvel, d.qacc, d.site_xpos, d.cvel, d.subtree_com, d.qfrc_spring, d.qfrc_damper, d.ctrl,
+        measure_row(d.qpos, d.qvel, d.qacc, d.site_xpos, d.cvel, d.subtree_com, d.qfrc_spring, d.qfrc_damper, d.ctrl,
                   self.contact.plate_sums(self.model, d), self._iq, self._fq, self._col, row)
         return row
 

@@ -50,6 +50,7 @@ OMEGA_DT_REFUSE = 0.55  # refuse a timestep with omega_max dt above this (rad)
 OMEGA_DT_WARN = 0.45  # warn above this
 DEFAULT_RECORD_INTERVAL_S = 5e-5
 SLIP_FRACTION = 0.25  # a mesh deflection beyond this fraction of the base pitch means the teeth skipped
+RECORDS_PER_CALL = 500  # records per call of Prototype.advance_records (2500 steps, about 0.07 s at the default)
 
 
 def dof_names(design) -> list[str]:
@@ -163,19 +164,22 @@ def run(
     ratio = speed_ratio(design)
     slip = SLIP_FRACTION * GearGeometry(design.output_gear).base_pitch
     defl = proto.layout.columns["mesh_deflection"][0]
-    for r in range(1, n_rec):
-        proto.advance(every)
-        times[r] = proto.data.time
-        row = proto.measure_into(rows[r])
+    plan = proto.record_plan(every, slip)
+    r = 1
+    while r < n_rec:  # in calls of RECORDS_PER_CALL records: the progress bar moves, an interrupt is seen
+        end = proto.advance_records(rows, times, r, min(n_rec, r + RECORDS_PER_CALL), plan)
+        proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
+        row = rows[end - 1]
         if np.max(np.abs(row[defl])) > slip:
             rec = proto.layout.record(row)
             raise SolverError(
-                f"the MuJoCo run lost the mesh at t = {times[r]:.6g} s: mesh deflections "
+                f"the MuJoCo run lost the mesh at t = {times[end - 1]:.6g} s: mesh deflections "
                 f"{np.round(rec['mesh_deflection'] * 1e6, 1).tolist()} um exceed {slip * 1e6:.0f} um (a quarter "
                 f"base pitch: teeth passed through each other; output speed {rec['output_speed']:.4g} rad/s against "
                 f"the kinematic {ratio * rec['input_speed']:.4g} rad/s); reduce the timestep (now {timestep:g} s)")
         if bar is not None:
-            bar.update(every)
+            bar.update(every * (end - r))
+        r = end
     wall = _time.perf_counter() - wall0
     if bar is not None:
         bar.close()

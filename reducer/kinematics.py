@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import register_jitable
 
 from reducer.gears import InternalPair
 
@@ -131,6 +132,17 @@ def step_ramp(t, ramp_time: float):
         u = np.clip(t / ramp_time, 0.0, 1.0)
         out = u * u * (3.0 - 2.0 * u)
     return float(out) if out.ndim == 0 else out
+
+
+@register_jitable
+def step_ramp_jit(t: float, ramp_time: float) -> float:
+    """:func:`step_ramp` of a scalar ``t``, callable from compiled (numba) code: the same arithmetic, so the same
+    bits (tests/reducer/test_kinematics.py); a compiled records loop sets the drive with it
+    (:func:`mbsim.measures.set_drive`)."""
+    if ramp_time <= 0:
+        return 1.0
+    u = min(max(t / ramp_time, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
 
 
 def step_ramp_rate(t, ramp_time: float):

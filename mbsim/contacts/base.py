@@ -17,7 +17,9 @@ e.g. the mesh contact's pair slots) -> the builder builds and compiles the spec 
 options, plan)`` (configures the compiled model, e.g. the mesh contact's solref from the model's own inverse
 weights) -> :meth:`begin` before the first record -> :meth:`step` / :meth:`advance` (the forces of each step;
 a model that applies body forces does it as ``xfrc_applied`` between ``mj_step1`` and ``mj_step2``, inside its
-compiled loop when it has one) -> :meth:`forward` / :meth:`plate_sums` for the measures.
+compiled loop when it has one) -> :meth:`forward` / :meth:`plate_sums` for the measures. A model with a compiled
+stepping loop may also offer :meth:`advance_records` (many records of a run in one compiled call: controls,
+steps, measures); one that does not (the mesh contact) is advanced record by record from Python.
 """
 
 from __future__ import annotations
@@ -77,6 +79,20 @@ class ToothContact(abc.ABC):
     def advance(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int) -> None:
         """``nstep`` MuJoCo steps at once (one record interval, the controls held), the tooth forces of each
         step's start state included."""
+
+    def advance_records(self, model: mujoco.MjModel, data: mujoco.MjData, plan, rows: np.ndarray,
+                        times: np.ndarray, start: int, stop: int) -> int | None:
+        """Optional: records ``start .. stop - 1`` of a run in one compiled call, bit for bit what
+        :meth:`mbsim.prototype.Prototype.advance_records` does record by record from Python: per record the
+        controls of the interval's mid-time (:func:`mbsim.measures.set_drive`), ``plan.every`` steps (stopping
+        early, as :meth:`advance`, when a speed is not finite), the time (``times[r]``, advanced as MuJoCo
+        advances it; ``data.time`` equals it after the call), the measures into ``rows[r]``
+        (:func:`mbsim.measures.measure_row`) and a return after the first record at which
+        :func:`mbsim.measures.record_stop` is true. ``plan``: a :class:`mbsim.measures.RecordPlan`.
+
+        Returns the index after the last record done, or None when the model has no such loop (the default: the
+        runner then advances record by record)."""
+        return None
 
     @abc.abstractmethod
     def forward(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -46,6 +46,12 @@ class InvoluteContact(ToothContact):
         fns = step_functions() if self.use_compiled else None
         self.kernel.step(model, data, nstep, fns)
 
+    def advance_records(self, model, data, plan, rows, times, start, stop):
+        fns = step_functions() if self.use_compiled else None
+        if fns is None:
+            return None
+        return self.kernel.records(model, data, plan, rows, times, start, stop, fns)
+
     def forward(self, model, data) -> None:
         self.kernel.forward(model, data)
 

@@ -34,6 +34,9 @@ class PlanarToothContact(ToothContact):
     def advance(self, model, data, nstep: int) -> None:
         self.kernel.step(model, data, nstep)
 
+    def advance_records(self, model, data, plan, rows, times, start, stop):
+        return self.kernel.records(model, data, plan, rows, times, start, stop)
+
     def forward(self, model, data) -> None:
         self.kernel.forward(model, data)
 

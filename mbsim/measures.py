@@ -1,0 +1,160 @@
+"""The per-record part of a run, compiled: one record's measures into a row, the drive's controls of a record
+interval and the record's stop test.
+
+:func:`measure_row` computes the measures of :mod:`mbsim.run` (frames and signs of :mod:`reducer.frames`) into a
+row of :class:`mbsim.prototype.MeasureLayout`: 2.5-6 us a record where the Python code took 35-120 us
+(docs/benchmarks.md); tests/mbsim/test_measures.py checks them against that Python code.
+
+A body-force contact's compiled records loop (:func:`mbsim.involute.records`, :func:`mbsim.planar.records`)
+advances many records in one call: per record :func:`set_drive` (the controls of
+:meth:`mbsim.prototype.Prototype.set_controls` at the interval's mid-time), ``every`` steps, the time advanced as
+MuJoCo advances it, :func:`measure_row`, and :func:`record_stop`: True when the runner's checks
+(:meth:`~mbsim.prototype.Prototype.check_finite`, the slip bound of :func:`mbsim.run.run`) might fail at this
+record, so that the loop returns there and Python runs those checks, raising the same errors at the same record
+as the record-by-record loop. :class:`RecordPlan` carries what the loop needs (:meth:`Prototype.record_plan`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+
+from reducer.kinematics import step_ramp_jit
+
+SUM_BOUND = 1e300
+"""The records loop stops at a record whose ``sum |qacc|`` is not below this: a sum of the accelerations (the
+test of ``check_finite``, in any order of addition) can only be non-finite then."""
+
+
+@dataclass(frozen=True)
+class RecordPlan:
+    """What a compiled records loop needs besides the model and data (:meth:`Prototype.record_plan`).
+
+    ``every``: steps per record; ``drive`` (float): the input speed (rad/s), the ramp time (s) and the load
+    torque (N m) of the case; ``act`` (int): the actuators ``input_drive``, ``input_drive_rate``, ``load``;
+    ``iq``, ``fq``, ``col``: :func:`measure_row`'s addresses; ``defl``, ``n``: the first column and count of the
+    mesh deflections in a row; ``slip`` (m): the run's slip bound; ``badqacc``: the index of MuJoCo's
+    ``mjWARN_BADQACC`` in ``data.warning``."""
+
+    every: int
+    drive: np.ndarray
+    act: np.ndarray
+    iq: np.ndarray
+    fq: np.ndarray
+    col: np.ndarray
+    defl: int
+    n: int
+    slip: float
+    badqacc: int
+
+
+@register_jitable
+def set_drive(ctrl, act, drive, t):
+    """The controls of :meth:`mbsim.prototype.Prototype.set_controls` at time ``t`` (s), the same arithmetic:
+    speed ``omega step_ramp(t, T)`` on both drive actuators, load ``T_load step_ramp(t, T)``."""
+    r = step_ramp_jit(t, drive[1])
+    ctrl[act[0]] = drive[0] * r
+    ctrl[act[1]] = drive[0] * r
+    ctrl[act[2]] = drive[2] * r
+
+
+@register_jitable
+def record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
+    """True when the runner's checks of this record might fail: a bad-acceleration warning, ``sum |qacc|`` not
+    below :data:`SUM_BOUND` (or not finite), or a mesh deflection beyond ``slip`` in magnitude."""
+    if warning_number[badqacc] != 0:
+        return True
+    s = 0.0
+    for q in range(qacc.size):
+        s += abs(qacc[q])
+    if not s < SUM_BOUND:
+        return True
+    for i in range(n):
+        if abs(row[defl + i]) > slip:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, sums, iq, fq, col,
+                row):
+    """The measures of the module docstring of :mod:`mbsim.run` into ``row`` (see
+    :meth:`mbsim.prototype.Prototype.measure`).
+
+    ``sums`` (N, 5): the contact model's per-plate sums. ``iq`` (int64): [qpos input_crank, support_crank, output,
+    output_x, output_y, dof input_crank, output, output_x, output_y, load actuator, then per plate i: qpos
+    n{i}_input_rot, n{i}_support_rot, dof n{i}_input_x, _y, n{i}_support_x, _y, centre site, its body, that body's
+    root]; ``fq``: [ratio, a_w, alpha_w, r_b1, r_b2, then the plate phases]; ``col``: the column offsets of
+    :data:`MeasureLayout.NAMES`."""
+    n = sums.shape[0]
+    theta_c = qpos[iq[0]]
+    omega_c = qvel[iq[5]]
+    ratio, a_w, alpha_w, rb1, rb2 = fq[0], fq[1], fq[2], fq[3], fq[4]
+    support = qpos[iq[1]]
+    row[col[0]] = theta_c
+    row[col[1]] = support
+    row[col[2]] = omega_c
+    row[col[3]] = qpos[iq[2]]
+    row[col[4]] = qvel[iq[6]]
+    row[col[5]] = qacc[iq[6]]
+    for i in range(n):
+        row[col[6] + i] = sums[i, 0]
+        row[col[7] + 2 * i] = sums[i, 1]
+        row[col[7] + 2 * i + 1] = sums[i, 2]
+        row[col[8] + i] = -sums[i, 3] / rb1
+        row[col[9] + i] = sums[i, 3]
+        row[col[11] + i] = sums[i, 4]
+    uwx, uwy = qpos[iq[3]], qpos[iq[4]]
+    th_w = qpos[iq[2]] - ratio * theta_c
+    disp, vel, brg = col[13], col[14], col[12]
+    row[disp] = uwx
+    row[disp + 1] = uwy
+    row[disp + 2] = th_w
+    row[vel] = qvel[iq[7]]
+    row[vel + 1] = qvel[iq[8]]
+    row[vel + 2] = qvel[iq[6]] - ratio * omega_c
+    row[brg] = qfrc_spring[iq[7]] + qfrc_damper[iq[7]]
+    row[brg + 1] = qfrc_spring[iq[8]] + qfrc_damper[iq[8]]
+    for i in range(n):
+        b = 10 + 9 * i
+        phi = theta_c + fq[5 + i]
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        s = iq[b + 6]
+        upx = site_xpos[s, 0] - a_w * cphi
+        upy = site_xpos[s, 1] - a_w * sphi
+        th_p = theta_c + qpos[iq[b]]
+        # the site's velocity in the world frame (mj_objectVelocity, flg_local 0): cvel about the root's
+        # subtree centre of mass, moved to the site
+        body, root = iq[b + 7], iq[b + 8]
+        dx = site_xpos[s, 0] - subtree_com[root, 0]
+        dy = site_xpos[s, 1] - subtree_com[root, 1]
+        dz = site_xpos[s, 2] - subtree_com[root, 2]
+        wx, wy, wz = cvel[body, 0], cvel[body, 1], cvel[body, 2]
+        vx = cvel[body, 3] - (dy * wz - dz * wy)
+        vy = cvel[body, 4] - (dz * wx - dx * wz)
+        row[disp + 3 + 3 * i] = upx
+        row[disp + 4 + 3 * i] = upy
+        row[disp + 5 + 3 * i] = th_p
+        row[vel + 3 + 3 * i] = vx - a_w * omega_c * -sphi
+        row[vel + 4 + 3 * i] = vy - a_w * omega_c * cphi
+        row[vel + 5 + 3 * i] = wz
+        beta = phi + math.pi - alpha_w
+        nx, ny = math.sin(beta), -math.cos(beta)
+        row[col[10] + i] = nx * (upx - uwx) + ny * (upy - uwy) + rb1 * th_w - rb2 * th_p
+        for k in range(2):
+            if k == 0:
+                angle = th_p
+            else:
+                angle = support + qpos[iq[b + 1]]
+            dof_x, dof_y = iq[b + 2 + 2 * k], iq[b + 3 + 2 * k]
+            fx = qfrc_spring[dof_x] + qfrc_damper[dof_x]
+            fy = qfrc_spring[dof_y] + qfrc_damper[dof_y]
+            c, sn = math.cos(angle), math.sin(angle)
+            at = brg + 2 * (1 + 2 * i + k)
+            row[at] = c * fx - sn * fy
+            row[at + 1] = sn * fx + c * fy
+    row[col[15]] = ctrl[iq[9]]

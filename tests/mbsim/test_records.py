@@ -1,0 +1,121 @@
+"""The compiled records loop (Prototype.advance_records through a body-force contact's ``advance_records``) gives
+the bits of the record-by-record loop it replaces: every variable and time of a run, and the same errors at the
+same record when a run fails."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from mbsim import calibrate
+from mbsim import run as vp
+from mbsim.contacts.base import ToothContact
+from mbsim.contacts.involute import InvoluteContact
+from mbsim.contacts.planar import PlanarToothContact
+from mbsim.prototype import Prototype
+from reducer import kinematics as kin
+from reducer.design import load_design
+from reducer.errors import SolverError
+from tests.mbsim.conftest import short_case
+
+CONTACTS = {"involute": InvoluteContact, "planar": PlanarToothContact}
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design()
+
+
+def _options(design, contact_model):
+    if contact_model == "planar":
+        from mbsim import builder
+
+        return {"contact_model": "planar", "contact": calibrate.contact_for(design, builder.model_case(design))}
+    return {"contact_model": contact_model}
+
+
+def _run_both(monkeypatch, design, case, contact_model, **kwargs):
+    """The run with the compiled records loop (in calls of 7 records, and of the default size), then record by
+    record from Python (the contact's ``advance_records`` taken away: the interface's default, None)."""
+    options = {**_options(design, contact_model), **kwargs}
+    with monkeypatch.context() as mp:
+        mp.setattr(vp, "RECORDS_PER_CALL", 7)  # several calls, one of them short
+        small = vp.run(design, case, case_name="short", **options)
+    compiled = vp.run(design, case, case_name="short", **options)
+    with monkeypatch.context() as mp:
+        mp.setattr(CONTACTS[contact_model], "advance_records", ToothContact.advance_records)
+        python = vp.run(design, case, case_name="short", **options)
+    return small, compiled, python
+
+
+@pytest.mark.parametrize("contact_model", ["involute", "planar"])
+def test_compiled_records_loop_is_bit_identical(monkeypatch, design, contact_model):
+    case = short_case(design, duration=0.03)  # 601 records: more than one call of RECORDS_PER_CALL
+    assert case.duration_s / vp.DEFAULT_RECORD_INTERVAL_S > vp.RECORDS_PER_CALL
+    small, compiled, python = _run_both(monkeypatch, design, case, contact_model)
+    assert float(python["mesh_force"].max()) > 100.0  # loaded: teeth in contact
+    assert set(compiled.variables) == set(python.variables)
+    for ds in (small, compiled):
+        for name in python.variables:
+            assert np.array_equal(ds[name].values, python[name].values), name
+    assert compiled.attrs["real_time_factor"] > 0
+
+
+def _error(run):
+    with pytest.raises(SolverError) as exc:
+        run()
+    return str(exc.value)
+
+
+@pytest.mark.parametrize("contact_model", ["involute", "planar"])
+def test_lost_mesh_stops_at_the_same_record_with_the_same_message(monkeypatch, design, contact_model):
+    """A slip bound below the loaded deflections: both loops raise at the same time with the same numbers."""
+    case = short_case(design, duration=0.03)
+    monkeypatch.setattr(vp, "SLIP_FRACTION", 2e-4)  # 2e-4 base pitch: 3.9 um, reached during the ramp
+    options = _options(design, contact_model)
+    compiled = _error(lambda: vp.run(design, case, case_name="short", **options))
+    monkeypatch.setattr(CONTACTS[contact_model], "advance_records", ToothContact.advance_records)
+    python = _error(lambda: vp.run(design, case, case_name="short", **options))
+    assert "lost the mesh at t = " in compiled
+    assert compiled == python
+
+
+@pytest.mark.parametrize("contact_model", ["involute", "planar"])
+def test_divergence_stops_at_the_same_record_with_the_same_message(monkeypatch, design, contact_model):
+    """The load actuator's gain made 1e7 times larger and the slip bound taken away: the output's acceleration
+    grows past MuJoCo's bound a dozen records into the run; both loops report it at the same time."""
+    case = short_case(design, duration=0.03)
+    begin = Prototype.begin
+
+    def strong_load(proto):
+        proto.model.actuator_gainprm[proto.idx.act["load"], 0] *= 1e7
+        begin(proto)
+
+    monkeypatch.setattr(Prototype, "begin", strong_load)
+    monkeypatch.setattr(vp, "SLIP_FRACTION", math.inf)
+    monkeypatch.setattr(vp, "RECORDS_PER_CALL", 5)  # the divergence inside a later call, not the first
+    options = _options(design, contact_model)
+    compiled = _error(lambda: vp.run(design, case, case_name="short", **options))
+    monkeypatch.setattr(CONTACTS[contact_model], "advance_records", ToothContact.advance_records)
+    python = _error(lambda: vp.run(design, case, case_name="short", **options))
+    assert "diverged at t = " in compiled and "at t = 5e-05 s" not in compiled
+    assert compiled == python
+
+
+def test_compiled_step_ramp_has_the_bits_of_step_ramp():
+    @numba.njit
+    def ramp(ts, ramp_time, out):
+        for i in range(ts.size):
+            out[i] = kin.step_ramp_jit(ts[i], ramp_time)
+
+    ts = np.concatenate([np.linspace(-0.01, 0.3, 4001), np.random.default_rng(0).uniform(0.0, 0.2, 4000)])
+    for ramp_time in (0.1, 0.02, 0.0):
+        out = np.empty_like(ts)
+        ramp(ts, ramp_time, out)
+        assert np.array_equal(out, kin.step_ramp(ts, ramp_time))
+        assert [kin.step_ramp_jit(float(t), ramp_time) for t in ts[::97]] == [kin.step_ramp(t, ramp_time)
+                                                                              for t in ts[::97]]
+    assert kin.step_ramp_jit(0.5, 0.1) == 1.0 and kin.step_ramp_jit(-1.0, 0.1) == 0.0
