@@ -95,7 +95,6 @@ _FIGURES = (("fig16_output_motion", "plot_output_motion"), ("fig17_mesh_force", 
 
 
 def _run(args, design, case_name, case, out, result_name, figures) -> int:
-    from mbsim import plots
     from mbsim import run as vp
     from reducer.results import save_result
 
@@ -104,6 +103,8 @@ def _run(args, design, case_name, case, out, result_name, figures) -> int:
         options["timestep"] = args.timestep
     ds = vp.run(design, case, case_name=case_name, progress=not args.json, **options)
     result_path = out.save(result_name, lambda p: save_result(ds, p))
+    if figures:
+        from mbsim import plots  # matplotlib: only when figures are drawn
     for name, fn in figures:
         out.save(f"{name}.png", lambda p, fn=fn: plots.save_figure(getattr(plots, fn)(ds), p))
     out.prune()
