@@ -5,10 +5,12 @@
                                      [--no-prune] [--flank-points N] [--gap-um G] [--no-breakdown] [--repeat 3]
 
 Runs the model case (default vp360) from rest for ``--sim-time`` seconds after a warm-up of 0.005 s at full
-load (the ramp shortened to the warm-up), stepping and measuring as ``mbsim.run.run`` does (MuJoCo steps one
-record interval through the contact model, then the measures are read), and prints per-step wall time, the share
-of collision detection (MuJoCo timers), the number of contacts carrying force and the real-time factor; each
-timing is the fastest of ``--repeat`` consecutive stretches of the run (the machine is shared).
+load (the ramp shortened to the warm-up), stepping and measuring as ``mbsim.run.run`` does
+(``Prototype.advance_records`` in calls of ``mbsim.run.RECORDS_PER_CALL`` records: one compiled call for the
+body-force contacts, planar and involute, that sets the controls, steps and measures each record; record by record
+from Python for the mesh contact), and prints per-step wall time, the share of collision detection (MuJoCo
+timers), the number of contacts carrying force and the real-time factor; each timing is the fastest of
+``--repeat`` consecutive stretches of the run (the machine is shared).
 ``--contact all`` (default) times the mesh contact (MuJoCo collides the tooth prisms; pruned unless
 ``--no-prune``), the planar contact (:mod:`mbsim.planar`) and the involute contact (:mod:`mbsim.involute`) in the
 same process, and prints the ratios planar / mesh and involute / mesh last (``both``: mesh and planar only).
@@ -16,13 +18,15 @@ same process, and prints the ratios planar / mesh and involute / mesh last (``bo
 what runs use) and on the drawing model (visual gears, shafts and plates: what the viewer and the pictures use),
 the two models' repeats alternating.
 
-For the planar contact it then splits a step's time on each model (``--no-breakdown`` skips it), over a further
-``--sim-time`` of the run in interleaved chunks (each from the same state): MuJoCo alone (``mj_step`` over the
-same interval, the tooth forces held from the last step), the contact kernel (the compiled loop
-``mj_step1``-forces-``mj_step2`` less MuJoCo alone), the per-record measures (``Prototype.measure_into`` timed
-alone, per step) and the rest (Python: the controls, calls and checks; the whole less the loop and measures);
-each the median over the chunks. Last, MuJoCo's step with nothing colliding on the mesh contact's geoms (collision
-bits off), the drawing model and the physics-only model without tooth geoms (``--no-geom-cost`` skips it).
+For the planar and the involute contact it then splits a step's time on each model (``--no-breakdown`` skips
+it), over a further ``--sim-time`` of the run in interleaved chunks (each from the same state): MuJoCo alone
+(``mj_step`` over the same interval, the tooth forces held from the last step), the contact kernel (the compiled
+loop ``mj_step1``-forces-``mj_step2`` over the chunk in one call, less MuJoCo alone), the rest of the records loop
+(what ``run`` runs, less that compiled loop: the controls, the measures, the record's checks and the call from
+Python), and for reference the measures timed alone from Python (``Prototype.measure_into``, per record); each the
+median over the chunks.
+Last, MuJoCo's step with nothing colliding on the mesh contact's geoms (collision bits off), the drawing model and
+the physics-only model without tooth geoms (``--no-geom-cost`` skips it).
 """
 
 from __future__ import annotations
@@ -64,11 +68,30 @@ def _prototype(design, case, args, contact_model: str, drawing: bool):
     return proto, prune
 
 
-def _loop(proto, n: int, every: int, row) -> float:
+def _records(proto, n: int, every: int) -> tuple:
+    """What :func:`_loop` steps with: the records plan of ``run`` (its slip bound) and rows and times for ``n``
+    steps of records."""
+    from mbsim.run import SLIP_FRACTION
+    from reducer.gears import GearGeometry
+
+    plan = proto.record_plan(every, SLIP_FRACTION * GearGeometry(proto.design.output_gear).base_pitch)
+    size = n // every + CHUNK_RECORDS + 1  # also a chunk of the split
+    return plan, np.zeros((size, proto.layout.width)), np.zeros(size)
+
+
+def _loop(proto, n: int, every: int, buffers) -> float:
+    """``n`` steps as mbsim.run.run steps them: ``Prototype.advance_records`` in calls of RECORDS_PER_CALL records
+    (the controls, the steps and the measures of each record), then its checks of the last record."""
+    from mbsim.run import RECORDS_PER_CALL
+
+    plan, rows, times = buffers
+    records = n // every
     t0 = time.perf_counter()
-    for _ in range(n // every):  # as mbsim.run.run: MuJoCo steps a record interval, then the measures
-        proto.advance(every)
-        proto.measure_into(row)
+    r = 1
+    while r <= records:
+        end = proto.advance_records(rows, times, r, min(records + 1, r + RECORDS_PER_CALL), plan)
+        proto.check_finite()
+        r = end
     return time.perf_counter() - t0
 
 
@@ -85,32 +108,33 @@ def _time_models(design, case, args, contact_model: str, kinds) -> dict:
         proto, prune = _prototype(design, case, args, contact_model, drawing)
         if args.threads > 0:
             mujoco.mju_threadpool(proto.data, args.threads)
-        row = np.zeros(proto.layout.width)
+        warm = int(round(WARM_S / args.timestep)) // every * every
+        buffers = _records(proto, max(n, warm), every)
         proto.begin()
-        _loop(proto, int(round(WARM_S / args.timestep)) // every * every, every, row)  # warm-up, numba compile
-        runs[drawing] = (proto, prune, row, None)
+        _loop(proto, warm, every, buffers)  # warm-up, numba compile
+        runs[drawing] = (proto, prune, buffers, None)
     for _ in range(args.repeat):  # the runs continue; the fastest repeat is the least disturbed by other load
         for drawing in kinds:
-            proto, prune, row, best = runs[drawing]
+            proto, prune, buffers, best = runs[drawing]
             d = proto.data
             for t in range(len(d.timer)):
                 d.timer[t].duration = 0.0
                 d.timer[t].number = 0
-            w = _loop(proto, n, every, row)
+            w = _loop(proto, n, every, buffers)
             if best is None or w < best[0]:
                 best = (w, d.timer[timer.mjTIMER_STEP].duration, d.timer[timer.mjTIMER_POS_COLLISION].duration)
-            runs[drawing] = (proto, prune, row, best)
+            runs[drawing] = (proto, prune, buffers, best)
     out = {}
     for drawing in kinds:
-        proto, prune, row, (wall, t_step, t_collision) = runs[drawing]
+        proto, prune, buffers, (wall, t_step, t_collision) = runs[drawing]
         m, d = proto.model, proto.data
         r = {"model": contact_model, "drawing": drawing, "pruned": prune, "ngeom": m.ngeom, "steps": n, "wall": wall,
              "step_us": wall / n * 1e6, "mj_step_us": t_step / n * 1e6,  # mj_step only (planar: step1/step2)
              "collision_us": t_collision / n * 1e6, "contacts": int(proto.contact.plate_sums(m, d)[:, 4].sum()),
              "rtf": args.sim_time / wall,
              "filter": (f" (enabled {proto.filter.enabled_fraction:.0%} of the pieces)" if proto.filter else "")}
-        if contact_model == "planar" and not args.no_breakdown:
-            r["breakdown"] = _breakdown(proto, n, every, row)
+        if contact_model in KERNEL_STATE and not args.no_breakdown:
+            r["breakdown"] = _breakdown(proto, n, every, buffers)
         out[drawing] = r
     return out
 
@@ -144,29 +168,37 @@ def _geom_cost(design, case, args) -> list[tuple[str, int, float]]:
 
 
 DATA_STATE = ("qpos", "qvel", "act", "ctrl", "xfrc_applied", "qacc_warmstart")
-KERNEL_STATE = ("cand", "hints", "slack", "stats", "contacts")
+KERNEL_STATE = {  # per body-force contact: its kernel's arrays and numbers that carry over from step to step
+    "planar": (("cand", "hints", "slack", "stats", "contacts"), ("_count", "ncand", "touching")),
+    "involute": (("slack", "acc", "stats", "table"), ("touching",)),
+}
 CHUNK_RECORDS = 20  # records per interleaved chunk of the split
 
 
-def _breakdown(proto, n: int, every: int, row) -> dict:
-    """Per-step shares (us) of the planar contact's step (see the module docstring), interleaved: each chunk of
+def _breakdown(proto, n: int, every: int, buffers) -> dict:
+    """Per-step shares (us) of a body-force contact's step (see the module docstring), interleaved: each chunk of
     CHUNK_RECORDS records is run four times from the same state (data and kernel), as MuJoCo alone, the compiled
-    contact loop, the measures alone and the whole (what run does), so that all four see the same load of the
-    machine and the same states; the whole run's end state is kept. Each share is that of the median chunk."""
+    contact loop, the measures alone from Python and the whole (the records loop ``run`` runs), so that all four
+    see the same load of the machine and the same states; the whole run's end state is kept. Each share is that
+    of the median chunk."""
     m, d, k = proto.model, proto.data, proto.contact.kernel
+    arrays_of, numbers_of = KERNEL_STATE[proto.options.contact_model]
+    plan, rows, times = buffers
+    row = rows[0]
 
     def save():
         return ([getattr(d, a).copy() for a in DATA_STATE], d.time,
-                [getattr(k, a).copy() for a in KERNEL_STATE], (k._count, k.ncand, k.touching))
+                [getattr(k, a).copy() for a in arrays_of], [getattr(k, a) for a in numbers_of])
 
     def restore(state):
-        arrays, t, karrays, kints = state
+        arrays, t, karrays, knumbers = state
         for a, v in zip(DATA_STATE, arrays, strict=True):
             getattr(d, a)[:] = v
         d.time = t
-        for a, v in zip(KERNEL_STATE, karrays, strict=True):
+        for a, v in zip(arrays_of, karrays, strict=True):
             getattr(k, a)[:] = v
-        k._count, k.ncand, k.touching = kints
+        for a, v in zip(numbers_of, knumbers, strict=True):
+            setattr(k, a, v)
 
     def timed(body, records: int) -> float:
         t0 = time.perf_counter()
@@ -174,29 +206,30 @@ def _breakdown(proto, n: int, every: int, row) -> dict:
             body()
         return time.perf_counter() - t0
 
-    def whole():
-        proto.advance(every)
-        proto.measure_into(row)
+    def whole() -> float:  # what run does: one call of the records loop for the chunk, then its checks
+        t0 = time.perf_counter()
+        proto.advance_records(rows, times, 1, 1 + c, plan)
+        proto.check_finite()
+        return time.perf_counter() - t0
 
     chunks = {"mujoco": [], "loop": [], "measures": [], "whole": []}
     records = n // every
     c = CHUNK_RECORDS
     for _ in range(max(1, records // c)):
         s0 = save()
-        chunks["mujoco"].append(timed(lambda: mujoco.mj_step(m, d, every), c))  # the tooth forces held
+        chunks["mujoco"].append(timed(lambda: mujoco.mj_step(m, d, every * c), 1))  # the tooth forces held
         restore(s0)
-        chunks["loop"].append(timed(lambda: proto.contact.advance(m, d, every), c))  # step1, kernel, step2
+        chunks["loop"].append(timed(lambda: proto.contact.advance(m, d, every * c), 1))  # step1, kernel, step2
         restore(s0)
         chunks["measures"].append(timed(lambda: proto.measure_into(row), c))
         restore(s0)
-        chunks["whole"].append(timed(whole, c))
+        chunks["whole"].append(whole())
     # the median chunk of each: a chunk preempted by another job's time slice does not count
     total = {k: float(np.median(v)) for k, v in chunks.items()}
-    records = c
     per = 1e6 / (c * every)
     return {"mujoco_us": total["mujoco"] * per, "kernel_us": (total["loop"] - total["mujoco"]) * per,
-            "measures_us": total["measures"] * per, "measures_per_record_us": total["measures"] * 1e6 / records,
-            "python_us": (total["whole"] - total["loop"] - total["measures"]) * per, "total_us": total["whole"] * per}
+            "rest_us": (total["whole"] - total["loop"]) * per, "measures_per_record_us": total["measures"] * 1e6 / c,
+            "total_us": total["whole"] * per}
 
 
 def main() -> int:
@@ -217,7 +250,7 @@ def main() -> int:
     p.add_argument("--threads", type=int, default=0, help="MuJoCo engine thread pool (mju_threadpool) workers")
     p.add_argument("--filter", choices=("pairs", "bits"), default="pairs",
                    help="mesh pruning by explicit pair slots (default) or by collision bits")
-    p.add_argument("--no-breakdown", action="store_true", help="skip the planar contact's split of a step")
+    p.add_argument("--no-breakdown", action="store_true", help="skip the body-force contacts' split of a step")
     p.add_argument("--repeat", type=int, default=3, help="timed repeats of each measurement; the fastest counts")
     p.add_argument("--no-geom-cost", action="store_true", help="skip MuJoCo's step by geoms, nothing colliding")
     args = p.parse_args()
@@ -246,8 +279,9 @@ def main() -> int:
             b = r.get("breakdown")
             if b:
                 print(f"  split of a step (us): MuJoCo {b['mujoco_us']:.1f}, contact kernel {b['kernel_us']:.1f}, "
-                      f"measures {b['measures_us']:.1f} ({b['measures_per_record_us']:.1f} per record), Python "
-                      f"{b['python_us']:.1f}; total {b['total_us']:.1f}")
+                      f"the rest of the records loop (controls, measures, checks, calls) {b['rest_us']:.1f}; total "
+                      f"{b['total_us']:.1f} (the measures alone from Python: {b['measures_per_record_us']:.1f} us "
+                      "per record)")
     if not args.no_geom_cost:
         rows = _geom_cost(design, case, args)
         print("MuJoCo's step with nothing colliding: " + "; ".join(f"{label} ({ng} geoms) {us:.1f} us"
