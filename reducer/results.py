@@ -127,13 +127,27 @@ def _clean_attrs(ds: xr.Dataset) -> xr.Dataset:
     return ds
 
 
+def _write_netcdf3(ds: xr.Dataset, path: Path) -> None:
+    """``ds.to_netcdf(path, engine="scipy", format="NETCDF3_64BIT")``, the same bytes (tests/reducer/test_results.py),
+    through xarray's scipy store itself: ``to_netcdf`` first asks dask which scheduler is active (to lock writes of
+    dask arrays), which imports ``distributed`` (0.1-0.2 s of a ``threering vp``), for a file of numpy arrays that
+    one thread writes to its own temporary name."""
+    from xarray.backends import ScipyDataStore
+
+    store = ScipyDataStore(str(path), mode="w", format="NETCDF3_64BIT", lock=False)
+    try:
+        ds.dump_to_store(store, unlimited_dims=ds.encoding.get("unlimited_dims"))
+    finally:
+        store.close()
+
+
 def save_result(ds: xr.Dataset, path: str | Path) -> Path:
     """Write a result atomically; the format follows the suffix (``.nc`` or ``.npz``)."""
     path = Path(path)
     ds = _clean_attrs(ds)
     with atomic_path(path) as tmp:
         if path.suffix == ".nc":
-            ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT")
+            _write_netcdf3(ds, tmp)
         elif path.suffix == ".npz":
             payload = {f"var:{k}": v.values for k, v in ds.variables.items()}
             meta = {

@@ -63,6 +63,19 @@ def test_schema_refuses_unknown_and_misshaped(design):
                             variables={**base, "mesh_force": np.ones((5, 3))})
 
 
+def test_netcdf_file_is_the_one_to_netcdf_writes(design, tmp_path):
+    """save_result writes through xarray's scipy store (no dask scheduler probe): the bytes of to_netcdf with the
+    same engine and format, for a new result and for one read back (its encoding from the file)."""
+    ds = _result(design)
+    ours = results.save_result(ds, tmp_path / "ours.nc")
+    results._clean_attrs(ds).to_netcdf(tmp_path / "xr.nc", engine="scipy", format="NETCDF3_64BIT")
+    assert ours.read_bytes() == (tmp_path / "xr.nc").read_bytes()
+    back = results.load_result(ours)
+    again = results.save_result(back, tmp_path / "again.nc")
+    results._clean_attrs(back).to_netcdf(tmp_path / "xr_again.nc", engine="scipy", format="NETCDF3_64BIT")
+    assert again.read_bytes() == (tmp_path / "xr_again.nc").read_bytes()
+
+
 def test_csv_has_one_column_per_series(design, tmp_path):
     ds = _result(design, n_t=7)
     path = results.export_csv(ds, tmp_path / "r.csv")
@@ -81,7 +94,7 @@ def test_failed_write_leaves_nothing(design, tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(type(ds), "to_netcdf", boom)
+    monkeypatch.setattr(type(ds), "dump_to_store", boom)
     with pytest.raises(OSError):
         results.save_result(ds, target)
     assert not target.exists()
