@@ -12,6 +12,10 @@ MuJoCo advances it, :func:`measure_row`, and :func:`record_stop`: True when the 
 (:meth:`~mbsim.prototype.Prototype.check_finite`, the slip bound of :func:`mbsim.run.run`) might fail at this
 record, so that the loop returns there and Python runs those checks, raising the same errors at the same record
 as the record-by-record loop. :class:`RecordPlan` carries what the loop needs (:meth:`Prototype.record_plan`).
+
+These functions are compiled into the cached loops of :mod:`mbsim.involute` and :mod:`mbsim.planar`; numba
+invalidates a cache only when the cached function's own file changes, so after a change here clear those modules'
+caches (``mbsim/__pycache__/*.nbi``, ``*.nbc``) or they keep the former code.
 """
 
 from __future__ import annotations
