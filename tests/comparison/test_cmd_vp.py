@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -58,3 +60,15 @@ def test_vp_prints_the_paper_ranges(design, tmp_path, capsys):
 def test_vp_refuses_a_timestep_too_large(design, tmp_path, capsys):
     assert main(["vp", "--duration", "0.01", "--timestep", "1e-4", "--out", str(tmp_path / "v")]) == 2
     assert "timestep" in capsys.readouterr().err
+
+
+def test_vp_without_figures_imports_neither_pyplot_nor_distributed(tmp_path):
+    """Start-up (docs/benchmarks.md, "The compiled records loop and the command's start-up"): ``--no-figures``
+    draws nothing, so matplotlib's pyplot is not imported, and the result file is written without the dask
+    scheduler probe that imports distributed. In a fresh interpreter: this process has imported both already."""
+    code = ("import sys; from comparison.cli import main; rc = main(sys.argv[1:]); "
+            "print(rc, 'matplotlib.pyplot' in sys.modules, 'distributed' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code, "vp", "--duration", "0.01", "--no-figures", "--json",
+                           "--out", str(tmp_path / "v")], capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert done.stdout.strip().splitlines()[-1] == "0 False False", done.stderr[-2000:]
+    assert (tmp_path / "v" / "vp_vp360.nc").is_file()
