@@ -37,7 +37,7 @@ from reducer.compliance import pair_compliance
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
-from reducer.mesh import mesh_damping
+from reducer.mesh import damping_per_stiffness
 from reducer.tooth_contact import (
     C_FX,
     C_FY,
@@ -185,17 +185,6 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
         if done < every or record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
             return r + 1, t, touching
     return stop, t, touching
-
-
-def damping_per_stiffness(design, case) -> float:
-    """``beta = c_m / k_ref`` (s): Table 2's ``c_m`` over its ``k_m`` (``damping_model = "table"``), or Eq. 14's
-    ``c_m`` at the LTCA's mean tangent stiffness over that stiffness (``"ratio"``: the mesh mode then has the
-    design's damping ratio about the loaded state)."""
-    if design.mesh.damping_model == "table":
-        return design.mesh.damping_N_s_per_m / design.mesh.mean_stiffness_N_per_m
-    torque = case.load_torque_N_m / design.layout.n_plates
-    k_t = float(ltca.mesh_cycle(ltca.design_model(design), [max(torque, 1.0)], n_positions=32).k_tangent.mean())
-    return mesh_damping(design, model="ratio", mesh_stiffness=k_t) / k_t
 
 
 class InvoluteKernel:
