@@ -13,6 +13,15 @@ MuJoCo advances it, :func:`measure_row`, and :func:`record_stop`: True when the 
 record, so that the loop returns there and Python runs those checks, raising the same errors at the same record
 as the record-by-record loop. :class:`RecordPlan` carries what the loop needs (:meth:`Prototype.record_plan`).
 
+A record is the state the steps reached: after a step MuJoCo has integrated ``qpos`` and ``qvel`` but its
+kinematics (``site_xpos``, ``cvel``, ``subtree_com``) and passive forces (``qfrc_spring``, ``qfrc_damper``) are
+still those of the step's start, which would put the plates' measured displacements 0.5 um (their nominal
+motion in one step) and the mesh deflections 0.4 um off. So the records loops call ``mj_step1`` before the
+measures: the positions, velocities and bearing forces of a record are those of its time; the tooth forces
+(the contact model's sums) and ``qacc`` are those of the last step, evaluated at its start (one timestep, 1e-5 s,
+earlier). ``mj_step1`` computes only what the next step's ``mj_step1`` computes again from the same state, so
+the run itself is unchanged (tests/mbsim/test_records.py).
+
 These functions are compiled into the cached loops of :mod:`mbsim.involute` and :mod:`mbsim.planar`; numba
 invalidates a cache only when the cached function's own file changes, so after a change here clear those modules'
 caches (``mbsim/__pycache__/*.nbi``, ``*.nbc``) or they keep the former code.

@@ -303,6 +303,7 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, c
             t += dt
         times[r] = t
         row = rows[r]
+        step1(mp, dp)  # the kinematics and passive forces of the state reached (see mbsim.measures)
         measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, stats, iq, fq,
                     col, row)
         if record_stop(row, defl, n, slip, qacc, warning_number, badqacc):

@@ -200,10 +200,22 @@ class Prototype:
         for r in range(start, stop):
             self.advance(plan.every)
             times[r] = self.data.time
+            self.refresh_kinematics()
             row = self.measure_into(rows[r])
             if np.max(np.abs(row[defl])) > plan.slip:
                 return r + 1
         return stop
+
+    def refresh_kinematics(self) -> None:
+        """The kinematics and passive forces of the state the last step reached (``mj_kinematics``,
+        ``mj_comPos``, ``mj_comVel``, ``mj_passive``: what the records loops' ``mj_step1`` computes of them, without
+        the collision and constraint stages that a colliding contact's force sums read from the last step;
+        :mod:`mbsim.measures`)."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_passive(m, d)
 
     def forward(self) -> None:
         """``mj_forward`` at the current state, with the tooth forces of that state."""
