@@ -14,9 +14,10 @@ from comparison.common import add_design_option
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "render", help="offscreen picture of the MuJoCo virtual prototype (teeth in mesh)",
-        description="Render the whole mechanism beside a close-up of the top plate's mesh zone (collision pieces, "
-        "contact points and forces) in the loaded state. Headless: uses MUJOCO_GL=egl unless set. "
-        "Interactive: python -m mujoco.viewer --mjcf=models/mjcf/<design>/scene.xml",
+        description="Render the whole mechanism beside a close-up of the top plate's mesh zone in the loaded "
+        "state: with the involute contact (default, as vp) the teeth and an arrow per tooth contact carrying load "
+        "(its force on W, 1 mm per 500 N); with --contact mesh the collision pieces and MuJoCo's contact points "
+        "and forces. Headless: uses MUJOCO_GL=egl unless set. Interactive, stepped as vp steps: threering view.",
     )
     add_design_option(p)
     p.add_argument("--case", default=None, help="operating case (default: vp360, else the design's first)")
@@ -25,6 +26,8 @@ def register(subparsers) -> None:
     p.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
                    help="also a video of a short run (.gif, or .mp4: needs ffmpeg, pip install -e \".[video]\")")
     p.add_argument("--video-duration", type=float, default=0.05, metavar="S", help="simulated time of the video")
+    p.add_argument("--contact", choices=("involute", "mesh"), default="involute",
+                   help="tooth contact of the pictured run (default involute, as vp; mesh: the convex pieces)")
     p.set_defaults(func=run)
 
 
@@ -99,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
 
     case = case or builder.model_case(design)
     with _offscreen_gl():
-        image = render.render_views(design, case)
+        image = render.render_views(design, case, contact_model=args.contact)
     with atomic_path(args.out) as tmp:
         plt.imsave(tmp, image, format=args.out.suffix.lstrip(".") or "png")
     print(f"picture: {args.out}")
@@ -109,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
         from matplotlib import animation
 
         with _offscreen_gl():
-            frames, fps = render.render_video(design, case, duration_s=args.video_duration)
+            frames, fps = render.render_video(design, case, duration_s=args.video_duration,
+                                              contact_model=args.contact)
         fig = plt.figure(figsize=(frames.shape[2] / 100, frames.shape[1] / 100), dpi=100)
         ax = fig.add_axes([0, 0, 1, 1])
         ax.axis("off")
@@ -123,5 +127,7 @@ def run(args: argparse.Namespace) -> int:
             anim.save(str(tmp), writer=writer)
         plt.close(fig)
         print(f"video: {args.video} ({len(frames)} frames)")
-    print(f"interactive: python -m mujoco.viewer --mjcf=models/mjcf/{design.name}/scene.xml")
+    if args.contact == "involute":
+        print(f"arrows: each tooth contact's force on W, {render.ARROW_M_PER_N * 1e3 * 500:g} mm per 500 N")
+    print(f"interactive: threering view --design {design.path}")
     return 0

@@ -278,3 +278,25 @@ class InvoluteKernel:
         finally:
             self.skip = skip
         mujoco.mj_forward(model, data)
+
+    def contact_forces(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """(k, 5): each contact carrying load at the current kinematics (after :meth:`forward`): its point (x, y, z
+        of the plate's mid-plane, m) and its force on W (fx, fy, N), the elastic part ``-gap / lambda`` (the
+        damping left out: the arrows of ``threering render``)."""
+        from reducer import tooth_contact as tc
+
+        g, ob = self.geometry, self.out_body
+        ox, oy = data.xpos[ob, 0], data.xpos[ob, 1]
+        th1 = math.atan2(data.xmat[ob, 3], data.xmat[ob, 0])
+        rows = []
+        for i, pb in enumerate(self.plate_body):
+            c, s = data.xmat[pb, 0], data.xmat[pb, 3]
+            gx, gy = data.xpos[pb, 0] - self.lb * c, data.xpos[pb, 1] - self.lb * s
+            th2 = math.atan2(s, c) + self.gamma[i]
+            for r in tc.contacts(g, (ox, oy, th1, gx, gy, th2), gap_max=0.0):
+                j, k = int(r[tc.C_J]), int(r[tc.C_K])
+                lam = pair_compliance(self.compliance, ox, oy, th1 + j * g.pitch1 + g.dev1[j], gx, gy,
+                                      th2 + k * g.pitch2 + g.dev2[k], r[tc.C_PX], r[tc.C_PY], r[tc.C_FX], r[tc.C_FY])
+                f = -r[tc.C_GAP] / lam
+                rows.append((r[tc.C_PX], r[tc.C_PY], data.xpos[pb, 2], f * r[tc.C_FX], f * r[tc.C_FY]))
+        return np.array(rows).reshape(-1, 5)

@@ -130,3 +130,25 @@ def test_mesh_dynamics_converge_when_the_timestep_halves(path):
     assert np.all(a > 100 * np.asarray(res[0]["mesh_band_floor_rms_N"]))
     ra, rb = (r["output_speed_ripple_rms_rad_per_s"] for r in res)
     assert abs(rb / ra - 1) <= 0.05
+
+
+def test_contact_forces_are_the_kernels_contacts(design):
+    """The render's arrows (``InvoluteKernel.contact_forces``): one per contact carrying load, their forces on W
+    summing to the kernel's sums at the same state when the damping is off (1e-9), each along its contact normal
+    and pushing W against the load (negative torque about W's axis: the drive flanks)."""
+    proto = _loaded_state(design)
+    kernel = proto.contact.kernel
+    beta, kernel.beta = kernel.beta, 0.0
+    try:
+        proto.forward()
+        sums = proto.contact.plate_sums(proto.model, proto.data)
+        forces = kernel.contact_forces(proto.model, proto.data)
+    finally:
+        kernel.beta = beta
+    assert len(forces) == int(sums[:, 4].sum())
+    np.testing.assert_allclose(np.hypot(forces[:, 3], forces[:, 4]).sum(), sums[:, 0].sum(), rtol=1e-9)
+    np.testing.assert_allclose(forces[:, 3:5].sum(axis=0), sums[:, 1:3].sum(axis=0), rtol=1e-9,
+                               atol=1e-9 * sums[:, 0].sum())
+    ob = proto.model.body("output").id
+    r = forces[:, :2] - proto.data.xpos[ob, :2]
+    assert np.all(r[:, 0] * forces[:, 4] - r[:, 1] * forces[:, 3] < 0)

@@ -166,7 +166,8 @@ def test_friction_and_gravity_from_the_case(design):
 @pytest.mark.slow
 @pytest.mark.parametrize("video_suffix", [".gif", ".mp4"])
 def test_render_picture_and_video(design, tmp_path, video_suffix):
-    """threering render writes a non-blank picture and a video (own process: MUJOCO_GL is read at import).
+    """threering render writes a non-blank picture and a video (own process: MUJOCO_GL is read at import), with
+    the involute contact's force arrows and with the mesh contact's collision pieces.
 
     The .mp4 goes through the ffmpeg binary of imageio-ffmpeg when none is on PATH."""
     import os
@@ -175,9 +176,10 @@ def test_render_picture_and_video(design, tmp_path, video_suffix):
 
     out, video = tmp_path / "r.png", tmp_path / f"r{video_suffix}"
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    contact = ["--contact", "mesh"] if video_suffix == ".gif" else []  # both pictures: the default is involute
     proc = subprocess.run([sys.executable, "-m", "comparison.cli", "render", "--out", str(out), "--video",
-                           str(video), "--video-duration", "0.002"], env=env, capture_output=True, text=True,
-                          timeout=300)
+                           str(video), "--video-duration", "0.002", *contact], env=env, capture_output=True,
+                          text=True, timeout=300)
     if proc.returncode != 0 and "OpenGL" in proc.stderr:  # pragma: no cover - a machine without offscreen GL
         pytest.skip(f"no offscreen OpenGL context: {proc.stderr[-300:]}")
     assert proc.returncode == 0, proc.stderr[-2000:]
