@@ -18,7 +18,9 @@ per-tooth position deviations of a whole pitch list (``tooth_errors.output_pitch
 uniform in +-f_pT, closed, summed), from the study's generator, added to the listed ones (none: zero); the table
 holds their total cumulative pitch deviation F_p (peak to peak), the netCDF file every tooth's value. Of the
 study's solvers only the lumped one with the LTCA mesh (``stiffness_model = "ltca"``, ``--lumped-stiffness-model
-ltca``) reads ``[tooth_errors]``; with another mesh model the pitch errors do not move the statistics.
+ltca``: the tooth pairs at the state, every tooth with its own deviation) reads ``[tooth_errors]`` (``ltca_linear``
+only through the teeth in mesh over the one mesh cycle its tables span); with another mesh model the pitch errors
+do not move the statistics.
 
 **Samples** are drawn by one :func:`numpy.random.default_rng` generator seeded with ``seed``, in the client before
 anything is submitted, field after field in the order given (:func:`draw`): a table depends on the seed, the
