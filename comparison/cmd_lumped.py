@@ -97,14 +97,20 @@ def _mesh_stiffness_figure(design, ds, out, scaling: str) -> None:
         return
     used_model = ds.attrs["lumped_stiffness_model"]
     case = next(iter(design.cases.values()))
-    p = model.build_params(design, case, stiffness_model=used_model, ishikawa_scaling=scaling)
+    # the tooth pairs at the state ("ltca") have no table: drawn is their tangent stiffness at the LTCA's pose at
+    # the case's load, which is the "ltca_linear" table
+    drawn = "ltca_linear" if used_model == "ltca" else used_model
+    p = model.build_params(design, case, stiffness_model=drawn, ishikawa_scaling=scaling)
     psi = 2 * np.pi * cycle.position / cycle.base_pitch
     k_used = [p.k_mesh * model.mesh_stiffness_factor(p, float(a)) for a in psi]
     pairs = None
-    if used_model == "ltca":  # the LTCA has its own pairs in contact (at the case's load)
+    label = f"used by this run ({used_model})"
+    if used_model in ("ltca", "ltca_linear"):  # the LTCA has its own pairs in contact (at the case's load)
         pairs = (f"pairs ({used_model})", [model.mesh_pairs(p, float(a)) for a in psi])
-    fig = plots.plot_mesh_stiffness(cycle, k_mean=design.mesh.mean_stiffness_N_per_m,
-                                    used=(f"used by this run ({used_model})", k_used), used_pairs=pairs)
+        if used_model == "ltca":
+            label = "ltca: tangent at the LTCA pose"
+    fig = plots.plot_mesh_stiffness(cycle, k_mean=design.mesh.mean_stiffness_N_per_m, used=(label, k_used),
+                                    used_pairs=pairs)
     out.save("fig05_mesh_stiffness.png", lambda p: plots.save_figure(fig, p))
 
 
