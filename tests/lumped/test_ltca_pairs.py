@@ -99,3 +99,27 @@ def test_skipping_teeth_is_exact(design):
     assert runs[0]["mesh_force"].values.std() > 0
     for name in runs[0].data_vars:
         np.testing.assert_array_equal(runs[0][name].values, runs[1][name].values, err_msg=name)
+
+
+def test_mesh_dynamics_converge_when_the_step_halves():
+    """The judged lumped column (tooth pairs, support crank free) at the default sdirk step (2 per 50 us sample)
+    and at half of it: the mesh band of plate 1's force, the output-speed ripple and the loaded-TE band (two
+    crank revolutions) change by less than 1% (measured -0.02%, -0.07%, -0.01% on the shipped design; -0.01%,
+    -0.15%, -0.02% on the second)."""
+    from reducer import spectral
+    from reducer.gears import InternalPair
+
+    design = load_design()
+    case = design.case("vp360")
+    rb1 = InternalPair.from_design(design).base_radius1
+    bands = []
+    for substeps in (2, 4):
+        ds = solve.run(design, case, case_name="conv", stiffness_model="ltca", support_crank="free",
+                       substeps=substeps)
+        sel = ds["time"].values >= 1 / 6 - 1e-3
+        th = ds["crank_angle"].values[sel]
+        signals = (ds["mesh_force"].values[sel, 0], ds["output_speed"].values[sel],
+                   rb1 * (ds["output_angle"].values[sel] - speed_ratio(design) * th))
+        bands.append([spectral.mesh_band(*spectral.resample_in_angle(x, th)[1:], design.plate_gear.teeth).amplitude
+                      for x in signals])
+    np.testing.assert_allclose(bands[1], bands[0], rtol=0.01)
