@@ -37,13 +37,12 @@ from reducer.compliance import pair_compliance
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
+from reducer.ltca import contact_load, mesh_window
 from reducer.mesh import damping_per_stiffness
 from reducer.tooth_contact import (
     C_FX,
     C_FY,
     C_GAP,
-    C_J,
-    C_K,
     C_PX,
     C_PY,
     N_COLUMNS,
@@ -93,11 +92,7 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
         gx = xpos[pb, 0] - lb * pcos
         gy = xpos[pb, 1] - lb * psin
         th2 = thp + gamma[i]
-        psi = math.atan2(oy - gy, ox - gx)  # towards the pitch point
-        jc = int(math.floor((psi - th1) / g.pitch1 + 0.5))
-        # drive side: the teeth before the pitch-point direction; coast side: after it (mirror)
-        win[0, 0], win[0, 1] = jc - window, jc + 1
-        win[1, 0], win[1, 1] = jc - 1, jc + window
+        mesh_window(g, ox, oy, th1, gx, gy, window, win)  # the lumped tooth-pair mesh's window (reducer.ltca)
         rp = rootid[pb]
         a_i = -1.0
         if dt > 0.0:
@@ -108,16 +103,10 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
             a_i = acc[i]
         nc = mesh_contacts(g, ox, oy, th1, gx, gy, th2, win, 0.0, table, slack[i], a_i)
         for c in range(nc):
-            gap = table[c, C_GAP]
-            if gap >= 0.0:
+            if table[c, C_GAP] >= 0.0:
                 continue
-            j = int(table[c, C_J])
-            k = int(table[c, C_K])
             px, py = table[c, C_PX], table[c, C_PY]
             fx, fy = table[c, C_FX], table[c, C_FY]
-            phi1 = th1 + j * g.pitch1 + g.dev1[j]
-            phi2 = th2 + k * g.pitch2 + g.dev2[k]
-            lam = pair_compliance(pc, ox, oy, phi1, gx, gy, phi2, px, py, fx, fy)
             # closing speed: W's material point moving against f relative to the plate's
             wz = cvel[ob, 2]
             uox = cvel[ob, 3] - wz * (py - subtree_com[ro, 1])
@@ -126,7 +115,7 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
             upx = cvel[pb, 3] - wz * (py - subtree_com[rp, 1])
             upy = cvel[pb, 4] + wz * (px - subtree_com[rp, 0])
             closing = -((uox - upx) * fx + (uoy - upy) * fy)
-            f = (-gap + beta * closing) / lam
+            f = contact_load(g, pc, table, c, ox, oy, th1, gx, gy, th2, closing, beta)  # the one pair law
             if f <= 0.0:
                 continue
             touching += 1

@@ -375,6 +375,30 @@ def mesh_travel(prev, x1, y1, th1, x2, y2, th2, reach):
 
 
 @register_jitable
+def mesh_window(g, x1, y1, th1, x2, y2, window, win):
+    """The teeth of W examined for one plate, into ``win`` (2, 2): ``window`` teeth before the pitch-point
+    direction (from the plate's gear centre towards W's) for the drive flanks, after it for the coast flanks."""
+    psi = math.atan2(y1 - y2, x1 - x2)
+    jc = int(math.floor((psi - th1) / g.pitch1 + 0.5))
+    win[0, 0], win[0, 1] = jc - window, jc + 1
+    win[1, 0], win[1, 1] = jc - 1, jc + window
+
+
+@register_jitable
+def contact_load(g, pc, table, c, x1, y1, th1, x2, y2, th2, closing, beta):
+    """The pair law of contact ``c`` of a :func:`reducer.tooth_contact.mesh_contacts` table (W at ``(x1, y1)``
+    turned by ``th1``, the plate's gear at ``(x2, y2)`` turned by ``th2``), closing at ``closing`` (m/s):
+    ``F = (-gap + beta closing) / lambda`` (N along the contact normal; not clipped: callers keep ``F > 0`` of the
+    contacts with ``gap < 0``), ``lambda`` the pair compliance at the point. The one law of the lumped tooth-pair
+    mesh (:func:`mesh_forces`) and the involute contact (:mod:`mbsim.involute`)."""
+    j = int(table[c, C_J])
+    k = int(table[c, C_K])
+    lam = pair_compliance(pc, x1, y1, th1 + j * g.pitch1 + g.dev1[j], x2, y2, th2 + k * g.pitch2 + g.dev2[k],
+                          table[c, C_PX], table[c, C_PY], table[c, C_FX], table[c, C_FY])
+    return (-table[c, C_GAP] + beta * closing) / lam
+
+
+@register_jitable
 def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack, acc):
     """The tooth forces between W (centre ``(x1, y1)``, turn ``th1``, velocity ``(v1x, v1y)``, angular velocity
     ``w1``) and one plate's gear (centre ``(x2, y2)``, tooth 0 turned by ``th2``, ``(v2x, v2y)``, ``w2``) into
@@ -391,26 +415,18 @@ def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, win
     same law as the involute contact of :mod:`mbsim.involute`, which applies it to MuJoCo's bodies."""
     for q in range(6):
         out[q] = 0.0
-    psi = math.atan2(y1 - y2, x1 - x2)  # from the plate's gear centre towards W's (the pitch-point direction)
-    jc = int(math.floor((psi - th1) / g.pitch1 + 0.5))
     win = np.empty((2, 2), dtype=np.int64)
-    win[0, 0], win[0, 1] = jc - window, jc + 1
-    win[1, 0], win[1, 1] = jc - 1, jc + window
+    mesh_window(g, x1, y1, th1, x2, y2, window, win)
     nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
     for c in range(nc):
-        gap = table[c, C_GAP]
-        if gap >= 0.0:
+        if table[c, C_GAP] >= 0.0:
             continue
-        j = int(table[c, C_J])
-        k = int(table[c, C_K])
         px, py = table[c, C_PX], table[c, C_PY]
         fx, fy = table[c, C_FX], table[c, C_FY]
-        lam = pair_compliance(pc, x1, y1, th1 + j * g.pitch1 + g.dev1[j], x2, y2, th2 + k * g.pitch2 + g.dev2[k],
-                              px, py, fx, fy)
         u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
         closing = -((u1x - u2x) * fx + (u1y - u2y) * fy)
-        f = (-gap + beta * closing) / lam
+        f = contact_load(g, pc, table, c, x1, y1, th1, x2, y2, th2, closing, beta)
         if f <= 0.0:
             continue
         out[0] += f * fx
