@@ -396,6 +396,10 @@ def integrate(
     """
     if method not in METHODS:
         raise DesignError(f"lumped solver method {method!r} is not allowed; one of {METHODS}")
+    if method == "rk45" and p.stiff_model == model.STIFFNESS_MODELS["ltca"]:
+        raise DesignError("lumped solver method 'rk45' is not allowed with stiffness_model 'ltca': its Python "
+                          "right-hand side evaluates every tooth pair in Python at microsecond steps (hours); use "
+                          "sdirk, lsoda or radau (compiled)")
     t_out = np.ascontiguousarray(t_out, dtype=float)
     n_dof = model.dof_count(p)
     y0 = np.zeros(2 * n_dof) if y0 is None else np.ascontiguousarray(y0, dtype=float)

@@ -123,3 +123,13 @@ def test_mesh_dynamics_converge_when_the_step_halves():
         bands.append([spectral.mesh_band(*spectral.resample_in_angle(x, th)[1:], design.plate_gear.teeth).amplitude
                       for x in signals])
     np.testing.assert_allclose(bands[1], bands[0], rtol=0.01)
+
+
+def test_the_python_reference_integrator_is_refused_with_the_tooth_pairs():
+    """rk45 runs the Python right-hand side (the reference of the compiled one): with every tooth pair evaluated in
+    Python at its microsecond steps a run would take hours, so it is refused with the methods that work."""
+    from reducer.errors import DesignError
+
+    design = load_design()
+    with pytest.raises(DesignError, match="'rk45' is not allowed with stiffness_model 'ltca'.*sdirk"):
+        solve.run(design, design.case("vp360"), case_name="x", method="rk45", stiffness_model="ltca")
