@@ -364,6 +364,8 @@ def statics_mesh_of(design, case, lumped_options: dict) -> dict:
         return {}
     from lumped.model import ltca_tables
 
+    if model == "ltca":  # the spring only starts the Newton solve: at least 1 N m per plate (the pairs need no load)
+        case = case.with_changes(load_torque_N_m=max(case.load_torque_N_m, float(design.layout.n_plates)))
     k_mean, _, te_table, _ = ltca_tables(design, case)
     spring = {"mesh_stiffness_N_per_m": k_mean, "mesh_offset_m": float(np.mean(te_table))}
     return {**spring, "mesh_model": "tooth_pairs"} if model == "ltca" else spring

@@ -177,7 +177,7 @@ def build_params(
     each body is the sum of the contacts' forces along their own normals. ``"ltca_linear"``: the LTCA
     linearised about the case's load per plate along the line of action, ``F = k_t(psi) (delta - e(psi))`` with
     ``e = TE(psi) - F_op / k_t(psi)`` (its tangent stiffness and loaded TE at the operating load,
-    :func:`ltca_tables`; constant damping ``c_m``). Both need a load > 0. ``overrides`` replace any
+    :func:`ltca_tables`; constant damping ``c_m``; it needs a load > 0). ``overrides`` replace any
     :class:`ModelParams` field (tests use them, e.g.
     ``omega_c=0`` or ``c_pb=0``).
     """
@@ -207,7 +207,11 @@ def build_params(
         k_mean, k_table, te_table, n_table = ltca_tables(design, case)
         c_mesh = mesh_damping(design, model=damping_model, mesh_stiffness=k_mean)
     elif model == "ltca":
-        k_mean = ltca_tables(design, case)[0]  # the mean tangent stiffness at the load: modal analysis, statics
+        # the mean LTCA tangent stiffness at the load (at least 1 N m per plate: the tooth pairs need no load):
+        # the modal analysis's and the damping matrix's mesh stiffness
+        torque = max(case.load_torque_N_m / n, 1.0)
+        k_mean = float(ltca.mesh_cycle(ltca.design_model(design), [torque], n_positions=LTCA_POSITIONS)
+                       .k_tangent.mean())
         beta = damping_per_stiffness(design, case, model=damping_model)
         c_mesh = beta * k_mean  # the damping at that stiffness (modal analysis, damping matrix)
     else:

@@ -133,3 +133,19 @@ def test_the_python_reference_integrator_is_refused_with_the_tooth_pairs():
     design = load_design()
     with pytest.raises(DesignError, match="'rk45' is not allowed with stiffness_model 'ltca'.*sdirk"):
         solve.run(design, design.case("vp360"), case_name="x", method="rk45", stiffness_model="ltca")
+
+
+def test_the_tooth_pairs_need_no_load_and_the_linearisation_does():
+    """At zero load the tooth-pair mesh still runs (the pairs close as the drive turns W: the kinematic output speed,
+    a mean mesh torque below 0.1 N m against 1100 N m loaded), while the linearisation about the load is refused
+    with a message naming it."""
+    from reducer.errors import DesignError
+
+    design = load_design()
+    case = design.case("vp360").with_changes(load_torque_N_m=0.0, duration_s=0.3)
+    s = solve.steady_summary(solve.run(design, case, case_name="idle", stiffness_model="ltca", support_crank="free"))
+    kinematic = speed_ratio(design) * case.input_speed_rad_per_s * 30 / math.pi
+    assert s["mean_output_speed_rpm"] == pytest.approx(kinematic, rel=1e-4)
+    assert abs(s["mean_mesh_torque_Nm"]) < 0.1
+    with pytest.raises(DesignError, match="'ltca_linear' mesh stiffness model"):
+        model.build_params(design, case, stiffness_model="ltca_linear")
