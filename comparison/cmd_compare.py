@@ -196,7 +196,7 @@ def _run(args, design, case_name, case, settle, names, runs, out_dir) -> int:
             print(f"threering compare: {column}: reused cached result", file=sys.stderr)
         (results if spec.judged else shown)[column] = ds
     other_crank = next(v for v in SUPPORT_CRANKS if v != judged_crank)
-    # the reference takes the judged lumped column's mesh (the LTCA's tangent stiffness and offset, or k_m)
+    # the reference takes the judged lumped column's mesh (the tooth pairs for ltca, else a spring: statics_mesh_of)
     from comparison import columns
     from comparison.statics import statics_mesh_of
 

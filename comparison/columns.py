@@ -37,7 +37,8 @@ class RunSpec:
 COLUMNS: tuple[RunSpec, ...] = (
     # judged: both solvers with the one tooth-pair model of reducer/ (docs/ltca.md): like with like
     RunSpec("lumped", "lumped", (("stiffness_model", "ltca"), ("support_crank", "free")), judged=True,
-            describe="lumped model, LTCA mesh (tooth geometry and compliance), support crank free (13 DOF)"),
+            describe="lumped model, the LTCA's tooth pairs at the state (the involute contact's law), support crank "
+                     "free (13 DOF)"),
     RunSpec("mbsim", "mbsim", (("contact_model", "involute"),), judged=True,
             describe="MuJoCo prototype, involute contact (the LTCA's tooth pairs and compliance)"),
     # shown, judging nothing: the paper's Table-2 mesh and the convex-piece contacts (what the model choice moves)
