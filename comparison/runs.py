@@ -214,12 +214,7 @@ def write_cached_contact(path: Path, doc: dict) -> Path:
 def read_cached_contact(path: Path) -> dict | None:
     """The cached contact at ``path``, or None (with one warning) when it is missing, truncated, edited or not
     a contact, so that the caller calibrates again instead of failing."""
-    from reducer.io import read_json_checked
+    from reducer.io import read_json_or_none
 
-    if not Path(path).exists():
-        return None
-    try:
-        return read_json_checked(path, "cached contact", numbers=CONTACT_NUMBERS)
-    except CorruptFileError as exc:
-        log.warning("%s; discarding it and calibrating again", exc)
-        return None
+    return read_json_or_none(path, "cached contact", numbers=CONTACT_NUMBERS,
+                             then="discarding it and calibrating again")

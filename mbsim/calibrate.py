@@ -32,8 +32,8 @@ import numpy as np
 from mbsim import builder, teeth
 from mbsim.builder import BuildOptions, ContactParams
 from mbsim.prototype import Prototype
-from reducer.errors import CorruptFileError, SolverError
-from reducer.io import dumps_checked, read_json_checked, safe_join, write_text_atomic
+from reducer.errors import SolverError
+from reducer.io import dumps_checked, read_json_or_none, safe_join, write_text_atomic
 from reducer.mesh import mesh_damping
 
 log = logging.getLogger(__name__)
@@ -238,14 +238,8 @@ def write_calibration(cal: Calibration, design) -> Path:
 
 
 def read_calibration(design) -> dict | None:
-    path = calibration_path(design)
-    if not path.is_file():
-        return None
-    try:
-        return read_json_checked(path, "calibration", numbers=CALIBRATION_NUMBERS)
-    except CorruptFileError as exc:
-        log.warning("%s; ignoring it (python -m mbsim.builder rewrites it)", exc)
-        return None
+    return read_json_or_none(calibration_path(design), "calibration", numbers=CALIBRATION_NUMBERS,
+                             then="ignoring it (python -m mbsim.calibrate rewrites it)")
 
 
 def contact_for(design, case, *, options: BuildOptions | None = None) -> ContactParams:

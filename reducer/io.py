@@ -209,6 +209,18 @@ def read_json_checked(path: str | Path, what: str, *, required: tuple[str, ...] 
     return doc
 
 
+def read_json_or_none(path: str | Path, what: str, *, numbers: tuple[str, ...] = (), then: str) -> dict | None:
+    """:func:`read_json_checked` of an optional file: None when it is missing, or (with one warning saying
+    ``then``, what the caller does instead) when it is truncated, edited or not what it should be."""
+    if not Path(path).is_file():
+        return None
+    try:
+        return read_json_checked(path, what, numbers=numbers)
+    except CorruptFileError as exc:
+        logging.getLogger(__name__).warning("%s; %s", exc, then)
+        return None
+
+
 # ---------------------------------------------------------------------------------------------------------------
 # Memory estimates
 # ---------------------------------------------------------------------------------------------------------------
