@@ -1,6 +1,6 @@
 """Real-time factor of the full three-plate virtual prototype at the chosen timestep, per contact model and model kind.
 
-    python benchmarks/mbsim_speed.py [--design PATH] [--sim-time 0.02] [--timestep 1e-5]
+    python benchmarks/mbsim_speed.py [--design PATH] [--sim-time 0.02] [--timestep S]
                                      [--contact mesh|planar|both] [--model physics|drawing|both]
                                      [--no-prune] [--flank-points N] [--gap-um G] [--no-breakdown] [--repeat 3]
 
@@ -232,6 +232,16 @@ def _breakdown(proto, n: int, every: int, buffers) -> dict:
             "total_us": total["whole"] * per}
 
 
+def _with_timestep(args, contact_model: str) -> argparse.Namespace:
+    """``args`` with ``timestep`` set: the one given, else the contact model's default."""
+    from mbsim import contacts
+
+    out = argparse.Namespace(**vars(args))
+    if out.timestep is None:
+        out.timestep = contacts.get(contact_model).default_timestep_s
+    return out
+
+
 def main() -> int:
     from mbsim import builder
     from reducer.design import DEFAULT_DESIGN, load_design
@@ -239,7 +249,9 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--design", default=str(DEFAULT_DESIGN))
     p.add_argument("--sim-time", type=float, default=0.02)
-    p.add_argument("--timestep", type=float, default=builder.DEFAULT_TIMESTEP_S)
+    p.add_argument("--timestep", type=float, default=None,
+                   help="MuJoCo timestep (default: each contact's own, mbsim.contacts: involute 2e-5 s, the "
+                   "others 1e-5 s)")
     p.add_argument("--contact", choices=("mesh", "planar", "involute", "both", "all"), default="all",
                    help="both: mesh and planar; all (default): mesh, planar and involute")
     p.add_argument("--model", choices=("physics", "drawing", "both"), default="both",
@@ -263,13 +275,14 @@ def main() -> int:
           f"date {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     results = {}
     for model in models:
-        timed = _time_models(design, case, args, model, kinds)
+        margs = _with_timestep(args, model)
+        timed = _time_models(design, case, margs, model, kinds)
         for drawing in kinds:
             r = timed[drawing]
             results[(model, drawing)] = r
             kind = "drawing" if drawing else "physics-only"
             print(f"design {design.name}, contact {model}, {kind} model, {r['ngeom']} geoms, timestep "
-                  f"{args.timestep:g} s, {r['steps']} steps, pruned: {r['pruned']}{r['filter']}")
+                  f"{margs.timestep:g} s, {r['steps']} steps, pruned: {r['pruned']}{r['filter']}")
             rest = (f"{model} kernel, measures and Python" if model != "mesh" else "measures, filter and Python")
             mj = (f"{r['mj_step_us']:.0f} us in MuJoCo's mj_step (collision {r['collision_us']:.0f} us), "
                   f"{r['step_us'] - r['mj_step_us']:.0f} us {rest}" if model == "mesh" else
@@ -283,15 +296,15 @@ def main() -> int:
                       f"{b['total_us']:.1f} (the measures alone from Python: {b['measures_per_record_us']:.1f} us "
                       "per record)")
     if not args.no_geom_cost:
-        rows = _geom_cost(design, case, args)
+        rows = _geom_cost(design, case, _with_timestep(args, "planar"))
         print("MuJoCo's step with nothing colliding: " + "; ".join(f"{label} ({ng} geoms) {us:.1f} us"
                                                                 for label, ng, us in rows))
     for drawing in kinds:
         for other in ("planar", "involute"):
             if ("mesh", drawing) in results and (other, drawing) in results:
                 ratio = results[("mesh", drawing)]["wall"] / results[(other, drawing)]["wall"]
-                print(f"speed ratio {other} / mesh ({'drawing' if drawing else 'physics-only'}, same process): "
-                      f"{ratio:.2f}")
+                print(f"speed ratio {other} / mesh ({'drawing' if drawing else 'physics-only'}, same process, the "
+                      f"same simulated time, each at its timestep): {ratio:.2f}")
     return 0
 
 

@@ -25,7 +25,8 @@ def register(subparsers) -> None:
     add_case_options(p, default_case="vp360")
     p.add_argument("--contact", choices=CONTACT_MODELS, default=DEFAULT_CONTACT,
                    help=f"tooth contact, as threering vp --contact (default {DEFAULT_CONTACT})")
-    p.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo timestep (default 1e-5 s)")
+    p.add_argument("--timestep", type=float, default=None, metavar="S",
+                   help="MuJoCo timestep (default: the contact's, as vp)")
     p.add_argument("--slices", type=int, default=None, metavar="N", help="radial slices per plate tooth, as vp")
     p.set_defaults(func=run)
 

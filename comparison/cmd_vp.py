@@ -29,7 +29,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, default=Path("out") / "vp", metavar="DIR",
                    help="output folder (result file and figures)" + OWNED_OUT_HELP)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo timestep (default 1e-5 s)")
+    p.add_argument("--timestep", type=float, default=None, metavar="S",
+                   help="MuJoCo timestep (default: the contact's, 2e-5 s for involute, 1e-5 s for mesh and planar)")
     p.add_argument("--no-prune", action="store_true", help="collision-check every tooth pair (slow reference; "
                    "mesh contact only)")
     p.add_argument("--contact", choices=CONTACT_MODELS, default=DEFAULT_CONTACT,
@@ -69,9 +70,10 @@ def run(args: argparse.Namespace) -> int:
     check_number("--timestep", args.timestep, "s", minimum=1e-8, maximum=1e-3)  # 1e-8: 1e8 steps per second
     if args.slices is not None and not 1 <= args.slices <= 64:
         raise DesignError(f"--slices {args.slices}: not allowed; must be an integer in 1..64")
+    from mbsim import contacts
     from mbsim import run as vp
 
-    timestep = args.timestep if args.timestep is not None else vp.builder.DEFAULT_TIMESTEP_S
+    timestep = args.timestep if args.timestep is not None else contacts.get(args.contact).default_timestep_s
     interval = max(timestep, vp.DEFAULT_RECORD_INTERVAL_S)
 
     def checks(design, case):

@@ -12,14 +12,14 @@ Tree (``qpos = 0`` is the nominal assembly at ``theta_c = 0``, teeth in zero-bac
     |- input_crank   hinge input_crank (driven by actuators input_drive + input_drive_rate)
     |   '- n{i}       plate i: hinge n{i}_input_rot, slides n{i}_input_x / _y  (planetary bearing on the
     |                 input eccentric; the slides' springs are the bushing, in the plate's frame)
-    |- support_crank hinge support_crank (free)
-    |   '- n{i}_support_link  hinge + slides n{i}_support_rot/_x/_y (planetary bearing on the support
-    |                 eccentric), welded to n{i} by equality n{i}_support_weld: this closes the loop
+    |- support_crank hinge support_crank (free); sites n{i}_support_pin on its eccentrics, joined to the plates'
+    |                 support holes by the bushing actuators n{i}_support_x / _y: this closes the loop
     '- output        slides output_x / output_y (output bearings), hinge output (load actuator "load")
 
-Bushings are slide joints with joint stiffness and damping: exact linear springs/dampers (proved by the
-static-deflection tests in tests/mbsim). The weld is a stiff soft-constraint; its compliance is made
-negligible (reported in docs/mbsim-model.md) by a link mass of a small fraction of the plate's mass.
+Bushings are exact linear springs/dampers (proved by the static-deflection tests in tests/mbsim): slide joints
+with joint stiffness and damping where the tree has a joint (the output bearings, each plate's input bearing), and
+at the support bearing, which closes the loop, two actuators with site transmission and an affine bias (the pin's
+offset from the plate's support hole in the plate's frame). No equality constraint.
 
 Contact: the tooth contact model (``BuildOptions.contact_model``, a name of :data:`mbsim.contacts.REGISTRY`)
 says whether MuJoCo collides tooth geoms (``tooth_geoms``). The mesh contact's pieces (convex meshes from
@@ -51,9 +51,7 @@ from mbsim.params import (  # noqa: F401 - re-exported: the model's constants li
     CONTACT_OFFSET_M,
     DEFAULT_TIMESTEP_S,
     DRIVE_FREQUENCY_FRACTION,
-    LINK_MASS_FRACTION,
-    WELD_IMPEDANCE,
-    WELD_TIMECONST_STEPS,
+    SUPPORT_BEARING,
     ContactParams,
     bearing_totals,
     contact_solref,
@@ -72,7 +70,7 @@ CONTACT_MODELS = contacts.NAMES  # tooth contact models (mbsim.contacts.REGISTRY
 class BuildOptions:
     """Options of :func:`build_spec` that are numerics, not design data."""
 
-    timestep_s: float = DEFAULT_TIMESTEP_S
+    timestep_s: float | None = None  # None: the contact model's default_timestep_s (mbsim.contacts)
     teeth: bool = True  # False: the mechanism without gear teeth (bushing tests)
     contact: ContactParams | None = None  # None: mbsim.params.default_contact (the analytic first guess)
     n_slices: int | None = None  # internal-tooth radial slices (None: the fewest meeting the hull tolerance)
@@ -88,7 +86,9 @@ class BuildOptions:
     tooth_beam_points: int = 400  # involute contact: points of the tooth-compliance tables (reducer.compliance)
 
     def __post_init__(self):
-        contacts.get(self.contact_model)  # DesignError naming the allowed models
+        cls = contacts.get(self.contact_model)  # DesignError naming the allowed models
+        if self.timestep_s is None:
+            object.__setattr__(self, "timestep_s", cls.default_timestep_s)
         if (isinstance(self.tooth_beam_points, bool) or not isinstance(self.tooth_beam_points, int)
                 or self.tooth_beam_points < 50):
             raise DesignError(f"tooth_beam_points = {self.tooth_beam_points!r} is not allowed; must be an integer "
@@ -250,32 +250,17 @@ def build_spec(design, case, *, options: BuildOptions | None = None) -> mujoco.M
 
     # --- ring plates ------------------------------------------------------------------------------------
     k_p, c_p = totals["planetary"]
-    plate_mass = design.plate_gear.mass_kg
-    link_mass = LINK_MASS_FRACTION * plate_mass
     for i in range(n):
         name = f"n{i + 1}"
         c = crank_phase(i, n)
         pin = [a_w * math.cos(c), a_w * math.sin(c), plate_z(design, i)]
-        # plate body: frame at its input bearing hole, axes parallel to the world at qpos = 0
+        # plate body: frame at its input bearing hole, axes parallel to the world at qpos = 0; its mass and polar
+        # inertia are the design's, at the plate centre
         plate = cranks["input"].add_body(name=name, pos=pin)
         _hinge(plate, f"{name}_input_rot")
         _slide(plate, f"{name}_input_x", [1, 0, 0], k_p, c_p)
         _slide(plate, f"{name}_input_y", [0, 1, 0], k_p, c_p)
-        # The support link is welded to the plate, so plate + link form one rigid body: the link takes the
-        # fraction LINK_MASS_FRACTION of the mass and polar inertia at the support hole, and the plate part's
-        # centre of mass is moved towards the input hole so that the whole keeps the design's mass, centre
-        # (the plate centre) and polar inertia about it.
-        link_inertia = LINK_MASS_FRACTION * design.plate_gear.inertia_kg_m2
-        ecc = link_mass * lb / (plate_mass - link_mass)
-        plate_izz = (design.plate_gear.inertia_kg_m2 - link_inertia - link_mass * lb**2
-                     - (plate_mass - link_mass) * ecc**2)
-        if plate_izz <= 0:
-            raise DesignError(
-                f"plate_gear.inertia: {design.plate_gear.inertia_kg_m2:g} kg m^2 is too small for a plate of mass "
-                f"{plate_mass:g} kg with holes at +-{lb:g} m (the bearing masses alone need more); must exceed "
-                f"{design.plate_gear.inertia_kg_m2 - plate_izz:g} kg m^2"
-            )
-        _inertial(plate, plate_mass - link_mass, plate_izz, pos=(-lb + ecc, 0.0, 0.0))
+        _inertial(plate, design.plate_gear.mass_kg, design.plate_gear.inertia_kg_m2, pos=(-lb, 0.0, 0.0))
         plate.add_site(name=f"{name}_centre", pos=[-lb, 0.0, 0.0])
         plate.add_site(name=f"{name}_input_hole", pos=[0.0, 0.0, 0.0])
         plate.add_site(name=f"{name}_support_hole", pos=[-2 * lb, 0.0, 0.0])
@@ -285,19 +270,22 @@ def build_spec(design, case, *, options: BuildOptions | None = None) -> mujoco.M
         draw(plate, f"{name}_plate_lower", type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=[lb + 0.03, 0.02, design.plate_gear.face_width_m / 2 * 0.9],
                 pos=[-lb, -r_out_plate + 0.01, 0.0], rgba=[0.7, 0.55, 0.3, 1])
-        # support link: rides the support eccentric through its bearing, welded to the plate's hole
-        link = cranks["support"].add_body(name=f"{name}_support_link", pos=pin)
-        _hinge(link, f"{name}_support_rot")
-        _slide(link, f"{name}_support_x", [1, 0, 0], k_p, c_p)
-        _slide(link, f"{name}_support_y", [0, 1, 0], k_p, c_p)
-        _inertial(link, link_mass, link_inertia)
-        link.add_site(name=f"{name}_support_pin", pos=[0.0, 0.0, 0.0])
-        # site-based weld: the link's frame is held on the plate's support-hole frame (same pose at qpos 0)
-        weld = spec.add_equality(name=f"{name}_support_weld", type=mujoco.mjtEq.mjEQ_WELD,
-                                 objtype=mujoco.mjtObj.mjOBJ_SITE, name1=f"{name}_support_pin",
-                                 name2=f"{name}_support_hole")
-        weld.solref = [WELD_TIMECONST_STEPS * options.timestep_s, 1.0]
-        weld.solimp = [WELD_IMPEDANCE, WELD_IMPEDANCE, 0.001, 0.5, 2.0]
+        # support bearing: the pin of the support eccentric (a site of the support crank) and the plate's support
+        # hole joined by a linear spring-damper on their offset in the plate's frame, one actuator per axis (site
+        # transmission with refsite: length = the pin's offset from the hole along x or y of the plate's frame;
+        # force = -k length - c velocity, MuJoCo's affine bias; no control). This closes the parallelogram loop
+        # without a constraint; implicitfast integrates the damping implicitly (c dt / m = 2.4 for one plate at
+        # dt = 1e-5 s, beyond an explicit damper's limit of 2), the stiffness explicitly as the joint springs'.
+        cranks["support"].add_site(name=f"{name}_support_pin", pos=[a_w * math.cos(c), a_w * math.sin(c),
+                                                                    plate_z(design, i)])
+        for axis, gear in (("x", [1.0, 0, 0, 0, 0, 0]), ("y", [0, 1.0, 0, 0, 0, 0])):
+            bushing = spec.add_actuator(name=f"{name}_support_{axis}", target=f"{name}_support_pin",
+                                        refsite=f"{name}_support_hole", trntype=mujoco.mjtTrn.mjTRN_SITE)
+            bushing.gear = gear
+            bushing.gainprm[0] = 0.0
+            bushing.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            bushing.biasprm[:3] = [0.0, -k_p, -c_p]
+            bushing.ctrllimited = False
 
     # --- teeth --------------------------------------------------------------------------------------------
     if options.teeth:
@@ -440,8 +428,15 @@ def nominal_qpos(design, theta_c) -> dict[str, float]:
            "output": float(nominal_output_angle(design, theta_c))}
     for i in range(design.layout.n_plates):
         out[f"n{i + 1}_input_rot"] = -float(theta_c)
-        out[f"n{i + 1}_support_rot"] = -float(theta_c)
     return out
+
+
+def support_bushings(model) -> np.ndarray:
+    """Actuator ids of the support bushings (``n{i}_support_x`` / ``_y``): their ``actuator_biasprm[:, 1]`` is minus
+    the stiffness, ``[:, 2]`` minus the damping (the other bushings are slide joints: ``jnt_stiffness``,
+    ``dof_damping``)."""
+    names = [model.actuator(a).name for a in range(model.nu)]
+    return np.array([a for a, name in enumerate(names) if name.endswith(("_support_x", "_support_y"))], dtype=int)
 
 
 def set_qpos(model, data, values: dict[str, float]) -> None:

@@ -130,7 +130,7 @@ def fingerprint(design, case, options: BuildOptions | None = None) -> str:
         teeth.CENTRED_CHORDS, teeth.HULL_TOLERANCE_M, teeth.PIECES_VERSION, teeth.DEFAULT_FLANK_POINTS,
         teeth.TIP_ARC_POINTS,
         options.flank_points, options.contact_offset_m, options.integrator, builder.COLLISION_WIDTH_MODULES,
-        builder.CONTACT_IMPEDANCE, builder.CCD_TOLERANCE_M, builder.WELD_TIMECONST_STEPS, builder.LINK_MASS_FRACTION,
+        builder.CONTACT_IMPEDANCE, builder.CCD_TOLERANCE_M, builder.SUPPORT_BEARING,
     ))
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 

@@ -63,8 +63,9 @@ def ring(design, *, contact_model: str = "mesh", timestep: float = 1e-5, contact
     (with the static runs' extra critical damping of the output rotation, removed before the kick), then the
     output speed gets :data:`RING_KICK_RAD_PER_S` and its free vibration is recorded for
     :data:`RING_RECORD_S`: frequency from the mean period between upward zero crossings, damping ratio from the
-    logarithmic decrement of the peaks (first to last). ``joint_damping=False`` zeroes every joint's damping
-    after settling (with ``contact_damping_scale=0``: no damping left, energy must be conserved).
+    logarithmic decrement of the peaks (first to last). ``joint_damping=False`` zeroes every bearing's damping
+    (the joints' and the support bushings') after settling (with ``contact_damping_scale=0``: no damping left,
+    energy must be conserved).
     """
     from mbsim import builder, calibrate, pruning
     from mbsim.run import Prototype
@@ -94,6 +95,7 @@ def ring(design, *, contact_model: str = "mesh", timestep: float = 1e-5, contact
     m.dof_damping[dof] = c0
     if not joint_damping:
         m.dof_damping[:] = 0.0
+        m.actuator_biasprm[builder.support_bushings(m), 2] = 0.0
     w0 = d.qvel[dof]
     d.qvel[dof] += RING_KICK_RAD_PER_S
     x = np.empty(int(round(RING_RECORD_S / timestep)))
@@ -126,8 +128,14 @@ def main(argv=None) -> int:
     p.add_argument("--ring", action="store_true", help="only the output's torsional mode and output-speed tables")
     p.add_argument("--geometry", action="store_true", help="only the tooth-piece refinement table (planar contact)")
     p.add_argument("--involute", action="store_true", help="only the involute contact's timestep and table study")
+    p.add_argument("--scan", default=None, metavar="S,S,...",
+                   help="only a scan of these timesteps (s) with --contact: stability, mesh band, ripple")
+    p.add_argument("--contact", default="involute", help="the contact model of --scan (default involute)")
     args = p.parse_args(argv)
     design = load_design(args.design)
+    if args.scan:
+        scan_table(design, [float(x) for x in args.scan.split(",")], contact_model=args.contact)
+        return 0
     if args.involute:
         involute_table(design)
         return 0
@@ -285,14 +293,17 @@ def mesh_dynamics(ds, design, *, n_rev: int = INVOLUTE_REVOLUTIONS, start_s: flo
     }
 
 
-def involute_study(design, *, base_timestep: float = 1e-5, settle_s: float = 0.1) -> list[dict]:
+def involute_study(design, *, base_timestep: float | None = None, settle_s: float = 0.1) -> list[dict]:
     """The involute contact's convergence (issue 10, item 4): the model case run from rest over the ramp,
-    ``settle_s`` and :data:`INVOLUTE_REVOLUTIONS` crank revolutions, at ``base_timestep``, half and a quarter of it,
+    ``settle_s`` and :data:`INVOLUTE_REVOLUTIONS` crank revolutions, at ``base_timestep`` (None: the contact's
+    default), half and a quarter of it,
     and at ``base_timestep`` with the tooth-compliance tables at twice their resolution. Rows: ``label``,
     ``timestep_s``, ``tooth_beam_points``, ``wall_s`` and :func:`mesh_dynamics`."""
     from mbsim import builder
     from mbsim import run as vp
+    from mbsim.contacts import InvoluteContact
 
+    base_timestep = InvoluteContact.default_timestep_s if base_timestep is None else base_timestep
     case = builder.model_case(design)
     period = 2 * math.pi / case.input_speed_rad_per_s
     duration = case.ramp_time_s + settle_s + INVOLUTE_REVOLUTIONS * period * 1.02
@@ -305,6 +316,48 @@ def involute_study(design, *, base_timestep: float = 1e-5, settle_s: float = 0.1
         rows.append({"label": label, "timestep_s": dt, "tooth_beam_points": points,
                      "wall_s": time.perf_counter() - t0, **mesh_dynamics(ds, design)})
     return rows
+
+
+def timestep_scan(design, timesteps, *, contact_model: str = "involute", settle_s: float = 0.1) -> list[dict]:
+    """The run of :func:`involute_study` (ramp, ``settle_s``, :data:`INVOLUTE_REVOLUTIONS` crank revolutions) at
+    each timestep with ``contact_model``, the timestep check off: rows of ``timestep_s``, ``omega_dt`` (the
+    runner's stability measure), ``wall_s`` and :func:`mesh_dynamics`, or ``failed`` (the runner's message)."""
+    from mbsim import builder, contacts
+    from mbsim import run as vp
+
+    case = builder.model_case(design)
+    period = 2 * math.pi / case.input_speed_rad_per_s
+    case = case.with_changes(duration_s=case.ramp_time_s + settle_s + INVOLUTE_REVOLUTIONS * period * 1.02)
+    bound = contacts.get(contact_model).stiffness_bound(design, case)
+    omega = max(builder.timestep_limit(design, mesh_stiffness_N_per_m=bound).values())
+    rows = []
+    for dt in timesteps:
+        t0 = time.perf_counter()
+        row = {"timestep_s": dt, "omega_dt": omega * dt}
+        try:
+            ds = vp.run(design, case, case_name="scan", timestep=dt, contact_model=contact_model, check=False)
+            row.update(mesh_dynamics(ds, design))
+        except SolverError as exc:
+            row["failed"] = str(exc)
+        row["wall_s"] = time.perf_counter() - t0
+        rows.append(row)
+    return rows
+
+
+def scan_table(design, timesteps, *, contact_model: str = "involute") -> None:
+    """Markdown table of :func:`timestep_scan`."""
+    print(f"## Timestep scan ({design.name}, contact {contact_model}, "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n")
+    print("| timestep [s] | omega_max dt | mesh band RMS per plate [N] | floor [N] | output-speed ripple RMS [rad/s] | "
+          "wall [s] |\n|---|---|---|---|---|---|")
+    for r in timestep_scan(design, timesteps, contact_model=contact_model):
+        if "failed" in r:
+            print(f"| {r['timestep_s']:g} | {r['omega_dt']:.2f} | failed: {r['failed'][:100]} | | | "
+                  f"{r['wall_s']:.1f} |")
+            continue
+        print(f"| {r['timestep_s']:g} | {r['omega_dt']:.2f} | {', '.join(f'{b:.2f}' for b in r['mesh_band_rms_N'])} | "
+              f"{max(r['mesh_band_floor_rms_N']):.3f} | {r['output_speed_ripple_rms_rad_per_s']:.6f} | "
+              f"{r['wall_s']:.1f} |")
 
 
 def involute_table(design) -> None:

@@ -151,8 +151,8 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
 @numba.njit(cache=True)
 def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g, pc, out_body, plate_body, gamma,
             lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
-            skip_dt, qpos, qvel, qacc, site_xpos, qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip, warning_number,
-            badqacc, rows, times):
+            skip_dt, qpos, qvel, qacc, site_xpos, site_xmat, qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip,
+            warning_number, badqacc, rows, times):
     """Records ``start .. stop - 1`` of a run in one call (:meth:`mbsim.contacts.base.ToothContact.advance_records`):
     per record the controls at the interval's mid-time ``t + every dt / 2`` (:func:`mbsim.measures.set_drive`),
     ``every`` steps of :func:`_steps` (``dt`` the model's timestep, ``skip_dt`` its skipping argument), ``t``
@@ -171,8 +171,8 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
         row = rows[r]
         if done == every:
             step1(mp, dp)  # the kinematics and passive forces of the state reached (see mbsim.measures)
-        measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, stats, iq, fq,
-                    col, row)
+        measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl,
+                    stats, iq, fq, col, row)
         if done < every or record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
             return r + 1, t, touching
     return stop, t, touching
@@ -248,8 +248,8 @@ class InvoluteKernel:
             self.geometry, self.compliance, self.out_body, self.plate_body, self.gamma, self.lb, self.window,
             self.beta, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com, self.rootid, d.xfrc_applied, self.stats,
             self.table, self.slack, self.acc, self.reach, self._dt(model), d.qpos, d.qvel, d.qacc, d.site_xpos,
-            d.qfrc_spring, d.qfrc_damper, p.iq, p.fq, p.col, p.defl, p.n, p.slip, d.warning.number, p.badqacc, rows,
-            times)
+            d.site_xmat, d.qfrc_spring, d.qfrc_damper, p.iq, p.fq, p.col, p.defl, p.n, p.slip, d.warning.number,
+            p.badqacc, rows, times)
         if d.time != t:
             raise SolverError(f"the involute records loop: MuJoCo's time {d.time!r} s differs from the loop's {t!r} s "
                               "(the steps did not advance the time by the timestep)")

@@ -92,17 +92,55 @@ def record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
     return False
 
 
+@register_jitable
+def site_velocity(site_xpos, cvel, subtree_com, s, body, root):
+    """(vx, vy, wz): a site's velocity in the world frame (``mj_objectVelocity``, flg_local 0): ``cvel`` about the
+    root's subtree centre of mass, moved to the site."""
+    dx = site_xpos[s, 0] - subtree_com[root, 0]
+    dy = site_xpos[s, 1] - subtree_com[root, 1]
+    dz = site_xpos[s, 2] - subtree_com[root, 2]
+    wx, wy, wz = cvel[body, 0], cvel[body, 1], cvel[body, 2]
+    return cvel[body, 3] - (dy * wz - dz * wy), cvel[body, 4] - (dz * wx - dx * wz), wz
+
+
+@register_jitable
+def bushing_offset(site_xpos, site_xmat, cvel, subtree_com, pin, hole, pin_body, pin_root, plate_body, plate_root):
+    """(lx, ly, vx, vy): the length and velocity (m, m/s) of the support bushing actuators, as MuJoCo computes them
+    for a site transmission with a refsite: the support pin's offset from the plate's support hole in the hole's
+    frame ``R`` (``site_xmat``), ``R^T (p_pin - p_hole)``, and ``R^T (v_pin - v_hole)``, the points' velocities
+    in that frame (the mechanism is planar: no velocity along z) without the frame's own turn: MuJoCo's moment arm
+    leaves out the derivative of ``R``. The term left out, the plate's angular velocity times the offset, is about
+    1e-5 of the velocity (a few mN of damping force; tests/mbsim/test_measures.py measures it)."""
+    dx = site_xpos[pin, 0] - site_xpos[hole, 0]
+    dy = site_xpos[pin, 1] - site_xpos[hole, 1]
+    dz = site_xpos[pin, 2] - site_xpos[hole, 2]
+    vpx, vpy, _ = site_velocity(site_xpos, cvel, subtree_com, pin, pin_body, pin_root)
+    vhx, vhy, _ = site_velocity(site_xpos, cvel, subtree_com, hole, plate_body, plate_root)
+    r = site_xmat[hole]
+    dvx, dvy = vpx - vhx, vpy - vhy
+    return (r[0] * dx + r[3] * dy + r[6] * dz, r[1] * dx + r[4] * dy + r[7] * dz,
+            r[0] * dvx + r[3] * dvy, r[1] * dvx + r[4] * dvy)
+
+
 @numba.njit(cache=True)
-def measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, sums, iq, fq, col,
-                row):
+def measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, sums, iq,
+                fq, col, row):
     """The measures of the module docstring of :mod:`mbsim.run` into ``row`` (see
     :meth:`mbsim.prototype.Prototype.measure`).
 
     ``sums`` (N, 5): the contact model's per-plate sums. ``iq`` (int64): [qpos input_crank, support_crank, output,
     output_x, output_y, dof input_crank, output, output_x, output_y, load actuator, then per plate i: qpos
-    n{i}_input_rot, n{i}_support_rot, dof n{i}_input_x, _y, n{i}_support_x, _y, centre site, its body, that body's
-    root]; ``fq``: [ratio, a_w, alpha_w, r_b1, r_b2, then the plate phases]; ``col``: the column offsets of
-    :data:`MeasureLayout.NAMES`."""
+    n{i}_input_rot, dof n{i}_input_x, _y, centre site, its body, that body's root, site n{i}_support_pin, site
+    n{i}_support_hole, the pin's body, that body's root]; ``fq``: [ratio, a_w, alpha_w, r_b1, r_b2, the support
+    bushings' bias coefficients of length and velocity (-k, -c), then the plate phases]; ``col``: the column offsets
+    of :data:`MeasureLayout.NAMES`.
+
+    The support bearing's force is that of the bushing actuators ``n{i}_support_x`` / ``_y``
+    (:mod:`mbsim.builder`): their length (the pin's offset from the support hole in the plate's frame) and its
+    rate computed here from the sites' positions and velocities (:func:`bushing_offset`: MuJoCo's
+    ``actuator_length`` and ``actuator_velocity`` to rounding, tests/mbsim/test_measures.py; ``mj_step1`` computes
+    those but not yet ``actuator_force``), MuJoCo's affine bias on them the force on the pin, its negative the
+    force on the plate."""
     n = sums.shape[0]
     theta_c = qpos[iq[0]]
     omega_c = qvel[iq[5]]
@@ -133,22 +171,15 @@ def measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfr
     row[brg] = qfrc_spring[iq[7]] + qfrc_damper[iq[7]]
     row[brg + 1] = qfrc_spring[iq[8]] + qfrc_damper[iq[8]]
     for i in range(n):
-        b = 10 + 9 * i
-        phi = theta_c + fq[5 + i]
+        b = 10 + 10 * i
+        phi = theta_c + fq[7 + i]
         cphi, sphi = math.cos(phi), math.sin(phi)
-        s = iq[b + 6]
+        s = iq[b + 3]
         upx = site_xpos[s, 0] - a_w * cphi
         upy = site_xpos[s, 1] - a_w * sphi
         th_p = theta_c + qpos[iq[b]]
-        # the site's velocity in the world frame (mj_objectVelocity, flg_local 0): cvel about the root's
-        # subtree centre of mass, moved to the site
-        body, root = iq[b + 7], iq[b + 8]
-        dx = site_xpos[s, 0] - subtree_com[root, 0]
-        dy = site_xpos[s, 1] - subtree_com[root, 1]
-        dz = site_xpos[s, 2] - subtree_com[root, 2]
-        wx, wy, wz = cvel[body, 0], cvel[body, 1], cvel[body, 2]
-        vx = cvel[body, 3] - (dy * wz - dz * wy)
-        vy = cvel[body, 4] - (dz * wx - dx * wz)
+        body, root = iq[b + 4], iq[b + 5]
+        vx, vy, wz = site_velocity(site_xpos, cvel, subtree_com, s, body, root)
         row[disp + 3 + 3 * i] = upx
         row[disp + 4 + 3 * i] = upy
         row[disp + 5 + 3 * i] = th_p
@@ -158,16 +189,18 @@ def measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfr
         beta = phi + math.pi - alpha_w
         nx, ny = math.sin(beta), -math.cos(beta)
         row[col[10] + i] = nx * (upx - uwx) + ny * (upy - uwy) + rb1 * th_w - rb2 * th_p
-        for k in range(2):
-            if k == 0:
-                angle = th_p
-            else:
-                angle = support + qpos[iq[b + 1]]
-            dof_x, dof_y = iq[b + 2 + 2 * k], iq[b + 3 + 2 * k]
-            fx = qfrc_spring[dof_x] + qfrc_damper[dof_x]
-            fy = qfrc_spring[dof_y] + qfrc_damper[dof_y]
-            c, sn = math.cos(angle), math.sin(angle)
-            at = brg + 2 * (1 + 2 * i + k)
-            row[at] = c * fx - sn * fy
-            row[at + 1] = sn * fx + c * fy
+        c, sn = math.cos(th_p), math.sin(th_p)
+        at = brg + 2 * (1 + 2 * i)
+        fx = qfrc_spring[iq[b + 1]] + qfrc_damper[iq[b + 1]]  # input bearing: the slides' forces on the plate
+        fy = qfrc_spring[iq[b + 2]] + qfrc_damper[iq[b + 2]]
+        row[at] = c * fx - sn * fy
+        row[at + 1] = sn * fx + c * fy
+        pin, hole = iq[b + 6], iq[b + 7]
+        lx, ly, lvx, lvy = bushing_offset(site_xpos, site_xmat, cvel, subtree_com, pin, hole, iq[b + 8], iq[b + 9],
+                                          body, root)
+        fx = -(fq[5] * lx + fq[6] * lvx)  # support bearing: minus the bushings' force on the pin, in the hole's
+        fy = -(fq[5] * ly + fq[6] * lvy)  # frame, turned into the world frame
+        r = site_xmat[hole]
+        row[at + 2] = r[0] * fx + r[1] * fy
+        row[at + 3] = r[3] * fx + r[4] * fy
     row[col[15]] = ctrl[iq[9]]

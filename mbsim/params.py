@@ -13,14 +13,15 @@ from dataclasses import dataclass
 from reducer.mesh import mesh_damping
 
 # Numerical (not design) constants of the model.
-LINK_MASS_FRACTION = 0.1  # support link share of the plate's mass and inertia (stability of its bushing)
-WELD_TIMECONST_STEPS = 4.0  # weld solref time constant in steps (refsafe minimum 2; 4: stable to 1.25e-5 s)
-WELD_IMPEDANCE = 0.9999  # weld solimp d (the largest MuJoCo allows): near-hard closure
+SUPPORT_BEARING = "bushing actuators"  # how the support bearing closes the loop (docs/mbsim-model.md): since
+# 2026-12-15 two actuators per plate (before: a welded support link); part of the calibration's fingerprint
 DRIVE_FREQUENCY_FRACTION = 0.25  # input servo natural frequency * timestep (rad)
 CONTACT_IMPEDANCE = 0.001  # contact solimp d: small, so the contact acts as a penalty spring (its soft-constraint
 # regulariser adds d/(1-d) of a rigid constraint per contact row: at 0.01 that lowered the output torsional mode by
 # 5% and its damping by half, docs/mbsim-convergence.md "Output torsional mode"; 0.001: within 0.5% of a pure spring)
-DEFAULT_TIMESTEP_S = 1e-5
+DEFAULT_TIMESTEP_S = 1e-5  # the convex-piece contacts' (mesh, planar) step: their calibration and studies are at it
+INVOLUTE_TIMESTEP_S = 2e-5  # the involute contact's step: halving it changes its mesh band and output-speed ripple
+# by at most 2.5% on both shipped designs (docs/mbsim-convergence.md, "Involute contact")
 ASSUMED_CONTACTS = 8.0  # first guess of simultaneous tooth contacts per plate (calibration replaces it)
 
 CCD_TOLERANCE_M = 1e-10  # convex-collision tolerance (m): far below the tooth deflections (~1e-5 m)

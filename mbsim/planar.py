@@ -282,8 +282,8 @@ def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos,
 def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, count, update_steps, qpos, jc, jw,
             xpos, xmat, xipos, cvel, subtree_com, xfrc, plate_body, pl_c, centroid, phase, z1, pair_kind, pair_dj,
             pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid,
-            stiffness, damping, stats, contacts, hints, slack, reach, skip_dt, qvel, qacc, site_xpos, qfrc_spring,
-            qfrc_damper, iq, fq, col, defl, n, slip, warning_number, badqacc, rows, times):
+            stiffness, damping, stats, contacts, hints, slack, reach, skip_dt, qvel, qacc, site_xpos, site_xmat,
+            qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip, warning_number, badqacc, rows, times):
     """Records ``start .. stop - 1`` of a run in one call (:meth:`mbsim.contacts.base.ToothContact.advance_records`),
     as :func:`mbsim.involute.records`: per record the controls at ``t + every dt / 2``, ``every`` steps of
     :func:`_steps`, ``t`` advanced by ``dt`` per step into ``times[r]``, the measures into ``rows[r]``. Returns
@@ -304,8 +304,8 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, c
         times[r] = t
         row = rows[r]
         step1(mp, dp)  # the kinematics and passive forces of the state reached (see mbsim.measures)
-        measure_row(qpos, qvel, qacc, site_xpos, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, stats, iq, fq,
-                    col, row)
+        measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl,
+                    stats, iq, fq, col, row)
         if record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
             return r + 1, t, count, ncand, touching
     return stop, t, count, ncand, touching
@@ -468,8 +468,8 @@ class PlanarContact:
             self.table.dj, self.table.iv, self.table.niv, self.cand, self.ncand, self.out_v, self.out_n, self.out_c,
             self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r, self.out_body, self.rootid, self.stiffness,
             self.damping, self.stats, self.contacts, self.hints, self.slack, self.reach,
-            dt if self.skip else 0.0, d.qvel, d.qacc, d.site_xpos, d.qfrc_spring, d.qfrc_damper, p.iq, p.fq, p.col,
-            p.defl, p.n, p.slip, d.warning.number, p.badqacc, rows, times)
+            dt if self.skip else 0.0, d.qvel, d.qacc, d.site_xpos, d.site_xmat, d.qfrc_spring, d.qfrc_damper, p.iq,
+            p.fq, p.col, p.defl, p.n, p.slip, d.warning.number, p.badqacc, rows, times)
         if ncand < 0:
             raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
         self.ncand = ncand

@@ -41,7 +41,7 @@ class Indices:
         dadr = {model.joint(j).name: int(model.jnt_dofadr[j]) for j in range(model.njnt)}
         n = design.layout.n_plates
         sites = [model.site(f"n{i + 1}_centre").id for i in range(n)]
-        act = {a: model.actuator(a).id for a in ("input_drive", "input_drive_rate", "load")}
+        act = {model.actuator(a).name: a for a in range(model.nu)}  # the drive, the load, the support bushings
         return cls(qadr, dadr, model.body("output").id, sites, act)
 
 
@@ -118,10 +118,13 @@ class Prototype:
             p = f"n{i + 1}"
             site = self.idx.plate_sites[i]
             body = int(model.site_bodyid[site])
-            iq += [q[f"{p}_input_rot"], q[f"{p}_support_rot"], dq[f"{p}_input_x"], dq[f"{p}_input_y"],
-                   dq[f"{p}_support_x"], dq[f"{p}_support_y"], site, body, int(model.body_rootid[body])]
+            pin, hole = model.site(f"{p}_support_pin").id, model.site(f"{p}_support_hole").id
+            pin_body = int(model.site_bodyid[pin])
+            iq += [q[f"{p}_input_rot"], dq[f"{p}_input_x"], dq[f"{p}_input_y"], site, body,
+                   int(model.body_rootid[body]), pin, hole, pin_body, int(model.body_rootid[pin_body])]
         self._iq = np.array(iq, dtype=np.int64)
-        self._fq = np.array([self.ratio, self.a_w, self.alpha_w, self.rb1, self.rb2, *self.phases])
+        bias = model.actuator_biasprm[self.idx.act["n1_support_x"]]  # every support bushing's (-k, -c)
+        self._fq = np.array([self.ratio, self.a_w, self.alpha_w, self.rb1, self.rb2, bias[1], bias[2], *self.phases])
         self._col = np.array([self.layout.offset[k] for k in MeasureLayout.NAMES], dtype=np.int64)
         self._row = np.zeros(self.layout.width)
 
@@ -249,8 +252,8 @@ class Prototype:
     def measure_into(self, row: np.ndarray) -> np.ndarray:
         """The measures at the current state into ``row`` (``layout.width``), compiled; returns ``row``."""
         d = self.data
-        measure_row(d.qpos, d.qvel, d.qacc, d.site_xpos, d.cvel, d.subtree_com, d.qfrc_spring, d.qfrc_damper, d.ctrl,
-                  self.contact.plate_sums(self.model, d), self._iq, self._fq, self._col, row)
+        measure_row(d.qpos, d.qvel, d.qacc, d.site_xpos, d.site_xmat, d.cvel, d.subtree_com, d.qfrc_spring,
+                    d.qfrc_damper, d.ctrl, self.contact.plate_sums(self.model, d), self._iq, self._fq, self._col, row)
         return row
 
     def measure(self) -> dict[str, np.ndarray]:

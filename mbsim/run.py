@@ -44,13 +44,14 @@ from reducer.units import rad_per_s_to_rpm
 log = logging.getLogger(__name__)
 
 # Thresholds on omega_max dt (omega_max: the stiffest local mode of builder.timestep_limit). Measured on the
-# shipped design (docs/mbsim-convergence.md): converged and stable at 1e-5 s (0.40) and 1.25e-5 s (0.50),
-# unstable at 1.5e-5 s (0.60) and 2e-5 s (0.81).
-OMEGA_DT_REFUSE = 0.55  # refuse a timestep with omega_max dt above this (rad)
-OMEGA_DT_WARN = 0.45  # warn above this
-DEFAULT_RECORD_INTERVAL_S = 5e-5
+# shipped design since the support bearing became the bushing actuators (docs/mbsim-convergence.md, "The runner's
+# check"): every contact stable to 4e-5 s, the involute contact to 5e-5 s (omega_max dt 2.14) and unstable at
+# 6e-5 s (2.57); the refusal keeps about half of that.
+OMEGA_DT_REFUSE = 1.2  # refuse a timestep with omega_max dt above this (rad)
+OMEGA_DT_WARN = 1.0  # warn above this
+DEFAULT_RECORD_INTERVAL_S = 4e-5  # 25 kHz: every 4 steps at 1e-5 s, every 2 at the involute contact's 2e-5 s
 SLIP_FRACTION = 0.25  # a mesh deflection beyond this fraction of the base pitch means the teeth skipped
-RECORDS_PER_CALL = 500  # records per call of Prototype.advance_records (2500 steps, about 0.07 s at the default)
+RECORDS_PER_CALL = 500  # records per call of Prototype.advance_records (0.02 s simulated, about 0.02 s of wall)
 
 
 def dof_names(design) -> list[str]:
@@ -92,7 +93,7 @@ def check_timestep(design, timestep_s: float, *, mesh_stiffness_N_per_m: float |
     return omegas
 
 
-def prototype_for_run(design, case, *, timestep: float = builder.DEFAULT_TIMESTEP_S,
+def prototype_for_run(design, case, *, timestep: float | None = None,
                       contact: ContactParams | None = None, prune: bool = True, n_slices: int | None = None,
                       integrator: str = "implicitfast", check: bool = True, contact_model: str = "mesh",
                       flank_points: int | None = None, drawing: bool = False,
@@ -100,6 +101,7 @@ def prototype_for_run(design, case, *, timestep: float = builder.DEFAULT_TIMESTE
     """The prototype :func:`run` steps (and ``threering view`` shows): arguments as :func:`run`'s; ``drawing``
     False is the physics-only model (no geom that only draws), True the drawing model for a viewer."""
     cls = contacts.get(contact_model)
+    timestep = cls.default_timestep_s if timestep is None else timestep
     if check:
         check_timestep(design, timestep, mesh_stiffness_N_per_m=cls.stiffness_bound(design, case))
     if contact is None and cls.calibrated:  # calibrated for these pieces (refined pieces: on the fly, a few
@@ -119,7 +121,7 @@ def run(
     *,
     case_name: str,
     progress: bool = False,
-    timestep: float = builder.DEFAULT_TIMESTEP_S,
+    timestep: float | None = None,
     record_interval: float = DEFAULT_RECORD_INTERVAL_S,
     contact: ContactParams | None = None,
     prune: bool = True,
@@ -132,21 +134,22 @@ def run(
 ) -> xr.Dataset:
     """Run the virtual prototype over ``case`` and return the result dataset (schema of reducer.results).
 
-    ``timestep`` (s) is checked against the stiffest mode (:func:`check_timestep`); samples every
-    ``record_interval`` (s, rounded to whole steps). ``contact``: per-contact parameters (default: the
-    committed calibration of the design, :func:`mbsim.calibrate.contact_for`). ``prune``: collision-check
-    only the tooth pairs inside their angular windows through explicit pair slots (:mod:`mbsim.pruning`);
-    False checks all pairs (broad phase over every tooth piece). ``check=False`` skips the timestep check
-    (convergence studies only). ``contact_model``: "mesh" (MuJoCo collides the tooth prisms, the reference)
-    or "planar" (the same pieces and candidate pairs collided in the plane by :mod:`mbsim.planar`, faster;
-    always pruned). ``n_slices`` / ``flank_points``: the tooth pieces' refinement (None: the defaults of
-    :mod:`mbsim.teeth`; refinement studies only, with a contact calibrated for those pieces).
-    ``tooth_beam_points``: the involute contact's tooth-compliance tables (refinement studies).
+    ``timestep`` (s; None: the contact model's ``default_timestep_s``) is checked against the stiffest mode
+    (:func:`check_timestep`); samples every ``record_interval`` (s, rounded to whole steps). ``contact``:
+    per-contact parameters (default: the committed calibration of the design, :func:`mbsim.calibrate.contact_for`).
+    ``prune``: collision-check only the tooth pairs inside their angular windows through explicit pair slots
+    (:mod:`mbsim.pruning`); False checks all pairs (broad phase over every tooth piece). ``check=False`` skips the
+    timestep check (convergence studies only). ``contact_model``: "mesh" (MuJoCo collides the tooth prisms, the
+    reference) or "planar" (the same pieces and candidate pairs collided in the plane by :mod:`mbsim.planar`,
+    faster; always pruned). ``n_slices`` / ``flank_points``: the tooth pieces' refinement (None: the defaults of
+    :mod:`mbsim.teeth`; refinement studies only, with a contact calibrated for those pieces). ``tooth_beam_points``:
+    the involute contact's tooth-compliance tables (refinement studies).
     """
     proto = prototype_for_run(design, case, timestep=timestep, contact=contact, prune=prune, n_slices=n_slices,
                               integrator=integrator, check=check, contact_model=contact_model,
                               flank_points=flank_points, tooth_beam_points=tooth_beam_points)
     contact = proto.options.contact
+    timestep = proto.options.timestep_s
     every = max(1, int(round(record_interval / timestep)))
     n_steps = int(round(case.duration_s / timestep))
     n_rec = n_steps // every + 1

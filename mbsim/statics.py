@@ -3,9 +3,9 @@
 :func:`static_mesh` is what the LTCA consistency check of issue 10 and docs/mbsim-convergence.md use: it returns
 per plate the torque its teeth carry, the tooth pairs in contact and the mesh approach on the line of action
 (the penetration of the flank-to-flank pair there, which is the LTCA's loaded TE for a plate that only turns).
-``bearing_scale`` stiffens every bushing (slide joints) by that factor and shortens the timestep by its square
-root (the bushings are explicit springs): with large values the plates stay where the LTCA holds them, so the two
-models must agree; with 1 the plates translate on their bearings, which the LTCA leaves out.
+``bearing_scale`` stiffens every bushing (the slide joints and the support bushings) by that factor and shortens
+the timestep by its square root (the bushings are explicit springs): with large values the plates stay where the
+LTCA holds them, so the two models must agree; with 1 the plates translate on their bearings, which the LTCA leaves out.
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ def static_mesh(design, case, *, theta_c: float, torque: float, bearing_scale: f
     m, d = proto.model, proto.data
     if bearing_scale != 1.0:
         m.jnt_stiffness[m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE] *= bearing_scale
+        m.actuator_biasprm[builder.support_bushings(m), 1] *= bearing_scale
     builder.set_qpos(m, d, builder.nominal_qpos(design, theta_c))
     proto.hold(theta_c)
     k_rot = design.layout.n_plates * 6e8 * proto.rb1**2  # about the LTCA's tangent stiffness at the shipped load

@@ -1,12 +1,14 @@
 """The interface every tooth contact model implements: what the builder needs from it, what the runner calls.
 
-A contact model is a class with two class attributes the builder reads and a handful of methods the runner
-(:class:`mbsim.prototype.Prototype`) calls; nothing else of ``mbsim/`` knows which contact is in use.
+A contact model is a class with a few class attributes the builder and the runner read and a handful of methods
+the runner (:class:`mbsim.prototype.Prototype`) calls; nothing else of ``mbsim/`` knows which contact is in use.
 
 * ``name``: the value of ``BuildOptions.contact_model`` / ``threering vp --contact`` that selects it.
 * ``tooth_geoms``: True when MuJoCo itself collides the convex tooth prisms (the builder then adds them as
   collision geoms, group 3, with their pair slots); False when the model computes the tooth forces itself and
   the simulated model carries no tooth geoms at all.
+* ``default_timestep_s``: the timestep its runs take when none is given (docs/mbsim-convergence.md says how each
+  was chosen).
 * ``calibrated``: True when the model's per-contact law (``BuildOptions.contact``, a ``ContactParams``) comes from
   the static calibration (:mod:`mbsim.calibrate`; the runner calibrates, or reads the committed calibration,
   when no contact is given); False when the model's stiffness comes from elsewhere (e.g. tooth compliance) and
@@ -31,6 +33,8 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+from mbsim.params import DEFAULT_TIMESTEP_S
+
 
 @dataclass(frozen=True)
 class ContactPlan:
@@ -48,6 +52,7 @@ class ToothContact(abc.ABC):
     name: ClassVar[str]
     tooth_geoms: ClassVar[bool]
     calibrated: ClassVar[bool]
+    default_timestep_s: ClassVar[float] = DEFAULT_TIMESTEP_S
 
     @classmethod
     def plan(cls, design, case, options, *, prune=None) -> ContactPlan:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from mbsim.contacts.base import ContactPlan, ToothContact
 from mbsim.involute import InvoluteKernel
+from mbsim.params import INVOLUTE_TIMESTEP_S
 from mbsim.stepping import step_functions
 from reducer.errors import SolverError
 
@@ -15,6 +16,7 @@ class InvoluteContact(ToothContact):
     name = "involute"
     tooth_geoms = False
     calibrated = False
+    default_timestep_s = INVOLUTE_TIMESTEP_S
 
     @classmethod
     def plan(cls, design, case, options, *, prune=None) -> ContactPlan:

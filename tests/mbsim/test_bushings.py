@@ -48,8 +48,9 @@ def test_output_bearing(any_design, axis):
 
 @pytest.mark.parametrize("axis", [0, 1])
 def test_plate_bearings_share_a_centre_force(any_design, axis):
-    """A force at the plate centre: each planetary bushing (input slide joints; support slide joints behind the
-    weld) deflects F / (2 k), and the plate centre moves by that much."""
+    """A force at the plate centre: each planetary bushing (the input slide joints; the support bushing
+    actuators, their length the pin's offset from the support hole) deflects F / (2 k), the support bushing's
+    force on the pin is F / 2, and the plate centre moves by F / (2 k)."""
     model = _rigid_cranks_model(any_design)
     k = any_design.planetary_bearing.stiffness_N_per_m
     f = 2000.0
@@ -57,8 +58,8 @@ def test_plate_bearings_share_a_centre_force(any_design, axis):
     force[axis] = f
     for i in range(any_design.layout.n_plates):
         name = f"n{i + 1}"
-        # xfrc_applied acts at the body's centre of mass, which the builder moved off the plate centre to keep
-        # the plate + support link's centre there: apply the force at the centre site through an equal moment
+        # xfrc_applied acts at the body's centre of mass: should it lie off the plate centre, apply the force at the
+        # centre site through an equal moment
         data0 = mujoco.MjData(model)
         mujoco.mj_forward(model, data0)
         arm = data0.site(f"{name}_centre").xpos - data0.xipos[model.body(name).id]
@@ -66,7 +67,9 @@ def test_plate_bearings_share_a_centre_force(any_design, axis):
         data = _settle(model, name, force, torque)
         c = "xy"[axis]
         assert data.joint(f"{name}_input_{c}").qpos[0] * k == pytest.approx(f / 2, rel=0.01)
-        assert data.joint(f"{name}_support_{c}").qpos[0] * k == pytest.approx(f / 2, rel=0.01)
+        support = data.actuator(f"{name}_support_{c}")
+        assert -support.length[0] * k == pytest.approx(f / 2, rel=0.01)
+        assert support.force[0] == pytest.approx(f / 2, rel=0.01)
         moved = data.site(f"{name}_centre").xpos[axis] - data0.site(f"{name}_centre").xpos[axis]
         assert moved == pytest.approx(f / (2 * k), rel=0.01)
 

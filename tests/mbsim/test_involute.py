@@ -12,6 +12,7 @@ import pytest
 from mbsim import builder
 from mbsim import run as vp
 from mbsim.builder import BuildOptions
+from mbsim.contacts import InvoluteContact
 from mbsim.prototype import Prototype
 from mbsim.statics import static_mesh
 from reducer import kinematics as kin
@@ -115,16 +116,18 @@ def test_run_kinematics_and_torque_balance(path):
 @pytest.mark.parametrize("path", shipped_designs(), ids=lambda p: p.stem)
 def test_mesh_dynamics_converge_when_the_timestep_halves(path):
     """Issue 10's criterion at the default timestep (docs/mbsim-convergence.md, "Involute contact"): the mesh band
-    of each plate's mesh force and the output-speed ripple change by at most 5% from dt = 1e-5 s to 5e-6 s, and
-    the band lies far above its measured floor."""
+    of each plate's mesh force and the output-speed ripple change by at most 5% from the involute contact's default
+    dt (2e-5 s) to dt / 2, and the band lies far above its measured floor."""
     from mbsim import convergence
 
     design = load_design(path)
     case = builder.model_case(design)
     period = 2 * math.pi / case.input_speed_rad_per_s
     case = case.with_changes(duration_s=case.ramp_time_s + 0.1 + convergence.INVOLUTE_REVOLUTIONS * period * 1.02)
-    res = [convergence.mesh_dynamics(vp.run(design, case, case_name="conv", timestep=dt, contact_model="involute"),
-                                     design) for dt in (1e-5, 5e-6)]
+    dt = InvoluteContact.default_timestep_s
+    assert dt == 2e-5  # the study of the docs
+    res = [convergence.mesh_dynamics(vp.run(design, case, case_name="conv", timestep=step, contact_model="involute"),
+                                     design) for step in (dt, dt / 2)]
     a, b = (np.asarray(r["mesh_band_rms_N"]) for r in res)
     assert np.max(np.abs(b / a - 1)) <= 0.05
     assert np.all(a > 100 * np.asarray(res[0]["mesh_band_floor_rms_N"]))

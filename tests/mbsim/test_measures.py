@@ -54,11 +54,14 @@ def _reference(proto) -> dict:
         beta = phi + math.pi - proto.alpha_w
         normal = np.array([math.sin(beta), -math.cos(beta)])
         deflection[i] = normal @ (u_p - u_w) + proto.rb1 * th_w - proto.rb2 * th_p
-        for k, angle in enumerate((th_p, support + float(qpos[qadr[f"n{i + 1}_support_rot"]]))):
-            side = ("input", "support")[k]
-            fx, fy = fr[dadr[f"n{i + 1}_{side}_x"]], fr[dadr[f"n{i + 1}_{side}_y"]]
-            c, s = math.cos(angle), math.sin(angle)
-            bearing[1 + 2 * i + k] = [c * fx - s * fy, s * fx + c * fy]
+        c, s = math.cos(th_p), math.sin(th_p)
+        fx, fy = fr[dadr[f"n{i + 1}_input_x"]], fr[dadr[f"n{i + 1}_input_y"]]
+        bearing[1 + 2 * i] = [c * fx - s * fy, s * fx + c * fy]
+        # the support bushings' force on the pin is MuJoCo's actuator_force along the support hole's frame; the
+        # plate takes its negative (forces and frame both of the last step's start, as the kinematics here)
+        f = np.array([-d.actuator_force[m.actuator(f"n{i + 1}_support_{a}").id] for a in "xy"])
+        frame = d.site_xmat[m.site(f"n{i + 1}_support_hole").id].reshape(3, 3)[:2, :2]
+        bearing[2 + 2 * i] = frame @ f
     return {
         "crank_angle": theta_c, "support_crank_angle": support, "input_speed": omega_c,
         "output_angle": float(qpos[qadr["output"]]), "output_speed": float(qvel[dadr["output"]]),
@@ -91,3 +94,48 @@ def test_compiled_measures_equal_the_python_ones(design, contact_model):
         assert a.shape == b.shape, key
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)), err_msg=key)
     assert set(new[0]) == set(old[0])
+
+
+def test_support_bushing_offset_is_mujocos_actuator_length_and_velocity(design):
+    """The measures' support-bushing length and rate (mbsim.measures.bushing_offset) are MuJoCo's
+    ``actuator_length`` and ``actuator_velocity`` of the bushing actuators at a loaded, moving state (to 1e-12 of
+    the quantities they are differences of: the positions, about l_b, and the pins' speeds, a_w omega), and its
+    force the bushings' ``actuator_force``. The rate is that of the offset in
+    the hole's frame held still: against the offset's true rate (central finite difference of
+    ``actuator_length`` along qvel) it leaves out the plate's turn times the offset; that part is measured here
+    and bounded: below 1e-3 of the largest rate and below 0.05 N of damping force."""
+    from mbsim.measures import bushing_offset
+
+    case = short_case(design, duration=0.006)
+    proto = Prototype(design, case, options=BuildOptions(contact_model="involute", drawing=False))
+    m, d = proto.model, proto.data
+    proto.begin()
+    proto.step(400)
+    proto.forward()
+    iq, ids, mine = proto._iq, [], []
+    for i in range(proto.n):
+        b = 10 + 10 * i
+        mine.append(bushing_offset(d.site_xpos, d.site_xmat, d.cvel, d.subtree_com, *iq[b + 6:b + 10], iq[b + 4],
+                                   iq[b + 5]))
+        ids += [m.actuator(f"n{i + 1}_support_{a}").id for a in "xy"]
+    mine = np.array(mine)
+    length, rate = mine[:, :2].ravel(), mine[:, 2:].ravel()
+    speed = proto.a_w * abs(float(d.qvel[proto.idx.dadr["input_crank"]]))
+    assert speed > 0
+    np.testing.assert_allclose(length, d.actuator_length[ids], rtol=0, atol=1e-12 * design.layout.bearing_offset_m)
+    np.testing.assert_allclose(rate, d.actuator_velocity[ids], rtol=0, atol=1e-12 * speed)
+    k, c = proto.design.planetary_bearing.stiffness_N_per_m, proto.design.planetary_bearing.damping_N_s_per_m
+    np.testing.assert_allclose(-k * length - c * rate, d.actuator_force[ids], rtol=0,
+                               atol=1e-12 * (k * design.layout.bearing_offset_m + c * speed))
+    h, lengths = 1e-7, []
+    for sign in (1.0, -1.0):
+        probe = mujoco.MjData(m)
+        probe.qpos[:] = d.qpos
+        mujoco.mj_integratePos(m, probe.qpos, d.qvel, sign * h)
+        mujoco.mj_fwdPosition(m, probe)
+        lengths.append(probe.actuator_length[ids].copy())
+    true_rate = (lengths[0] - lengths[1]) / (2 * h)
+    left_out = np.max(np.abs(true_rate - rate))
+    assert np.max(np.abs(rate)) > 1e-5  # moving: the rates are not all zero
+    assert left_out < 1e-3 * np.max(np.abs(rate))
+    assert c * left_out < 0.05

@@ -138,13 +138,14 @@ def test_slice_end_chords_stay_out_of_reach(any_design):
 
 @pytest.mark.slow
 def test_a_run_that_loses_the_mesh_stops_and_says_when(design):
-    """At dt = 2e-5 s (refused by the check, forced here) the teeth skip during the ramp: SolverError with the time."""
+    """At dt = 8e-5 s (refused by the check, forced here; the involute contact is unstable from about 6e-5 s) the
+    teeth skip during the ramp: SolverError with the time."""
     from mbsim import run as vp
     from reducer.errors import SolverError
 
     case = builder.model_case(design).with_changes(duration_s=0.12)
     with pytest.raises(SolverError, match=r"lost the mesh at t = "):
-        vp.run(design, case, case_name="x", timestep=2e-5, check=False)
+        vp.run(design, case, case_name="x", timestep=8e-5, check=False, contact_model="involute")
 
 
 def test_friction_and_gravity_from_the_case(design):
