@@ -10,7 +10,7 @@ from comparison.common import OWNED_OUT_HELP, add_design_option, print_json
 
 
 def register(subparsers) -> None:
-    from lumped.modal import VARIANTS  # light: numpy/scipy only
+    from lumped.variants import VARIANTS  # plain data: the parser imports no solver
 
     p = subparsers.add_parser(
         "modal", help="modal analysis of the 12-DOF model (Eq. 15-16) beside Table 1 (13 DOF: --support-crank free)",

@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg
 
 from lumped import model
+from lumped.variants import VARIANTS  # noqa: F401 - re-exported: the variants' data (light, for the parser)
 from reducer.errors import DesignError
 
 # Table 1 of the paper (Hz): characteristic equation, finite element, experiment (first five orders).
@@ -59,22 +60,6 @@ PAPER_TABLE1_HZ = {
     "experiment": (582.0, 977.0, 1487.0, 1747.0, 1839.0),
 }
 
-VARIANTS: dict[str, tuple[str, dict[str, float]]] = {
-    "design": ("the design as written (default)", {}),
-    "stiffness_1e7": (
-        "every stiffness row of Table 2 (kb of W and of the plates, km) read in 1e7 N/m instead of 1e8 N/m",
-        {"k_out": 0.1, "k_pb": 0.1, "k_mesh": 0.1},
-    ),
-    "stiffness_1e7_one_output_bearing": (
-        "as stiffness_1e7, and Table 2's kb of W taken as the whole output shaft (one bearing, not count)",
-        {"k_out": 0.05, "k_pb": 0.1, "k_mesh": 0.1},
-    ),
-    "light_bearing_damping": (
-        "[assumed] bearing damping 1/100 of Table 2 (2.1e3 and 2.3e3 N s/m, a few percent of critical on the "
-        "bearing modes): the resonant system; stiffness and mesh damping as written",
-        {"c_out": 0.01, "c_pb": 0.01},
-    ),
-}
 
 CLUSTER_RTOL = 1e-6
 PARTICIPATION_TOL = 1e-3
