@@ -155,3 +155,14 @@ def test_contact_forces_are_the_kernels_contacts(design):
     ob = proto.model.body("output").id
     r = forces[:, :2] - proto.data.xpos[ob, :2]
     assert np.all(r[:, 0] * forces[:, 4] - r[:, 1] * forces[:, 3] < 0)
+
+
+def test_timestep_scan_reports_a_lost_mesh_as_a_row(design):
+    """``python -m mbsim.convergence --scan``: a step the model cannot carry (8e-5 s, far beyond the measured
+    breakdown at 6e-5 s) is a row naming the runner's message, with its omega_max dt, not an exception."""
+    from mbsim import convergence
+    from mbsim.run import OMEGA_DT_REFUSE
+
+    (row,) = convergence.timestep_scan(design, [8e-5])
+    assert "lost the mesh" in row["failed"]
+    assert row["omega_dt"] > 2 * OMEGA_DT_REFUSE

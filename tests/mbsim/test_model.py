@@ -88,13 +88,39 @@ def test_committed_scene_opens_and_matches(design):
     np.testing.assert_allclose(np.sort(d1.contact.dist), np.sort(d2.contact.dist), atol=1e-7)
 
 
-def test_timestep_too_large_is_refused(design):
-    from mbsim.run import check_timestep
+def test_timestep_too_large_is_refused(design, caplog):
+    """Refused above omega_max dt = OMEGA_DT_REFUSE (the message names the step); each contact's default step is
+    accepted without a warning."""
+    from mbsim import contacts
+    from mbsim.run import OMEGA_DT_REFUSE, check_timestep
     from reducer.errors import SolverError
 
     with pytest.raises(SolverError, match="timestep: 0.0001 s"):
         check_timestep(design, 1e-4)
-    check_timestep(design, builder.DEFAULT_TIMESTEP_S)
+    case = builder.model_case(design)
+    for name in contacts.NAMES:
+        cls = contacts.get(name)
+        bound = cls.stiffness_bound(design, case)
+        with caplog.at_level("WARNING", logger="mbsim.run"):
+            omega = max(check_timestep(design, cls.default_timestep_s, mesh_stiffness_N_per_m=bound).values())
+        assert not caplog.records, name
+        assert omega * cls.default_timestep_s < OMEGA_DT_REFUSE
+        with pytest.raises(SolverError, match="not allowed"):
+            check_timestep(design, 1.01 * OMEGA_DT_REFUSE / omega, mesh_stiffness_N_per_m=bound)
+
+
+@pytest.mark.slow
+def test_the_refusal_keeps_a_margin_to_the_measured_instability(design):
+    """The thresholds rest on the measured limit (docs/mbsim-convergence.md): the involute contact at 5e-5 s
+    (omega_max dt about 2.1, above the refusal of 1.2) runs the ramp and the loaded mesh without losing it, and
+    its mean mesh torque carries the load within 0.1%."""
+    from mbsim import run as vp
+
+    case = builder.model_case(design).with_changes(duration_s=0.16)
+    ds = vp.run(design, case, case_name="x", timestep=5e-5, check=False, contact_model="involute")
+    steady = ds.time > 0.12
+    torque = ds["mesh_torque"].sel(time=steady).sum("plate").mean()
+    assert abs(float(torque) + case.load_torque_N_m) < 1e-3 * case.load_torque_N_m
 
 
 def test_bad_design_for_model_refused(design):
