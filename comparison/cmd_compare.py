@@ -76,6 +76,10 @@ def register(subparsers) -> None:
                    "shown beside it, judging nothing")
     p.add_argument("--no-show-other-contact", action="store_true",
                    help="do not run MuJoCo with the other tooth contact (no mbsim_<other> column)")
+    p.add_argument("--mbsim-timestep", type=float, default=None, metavar="S",
+                   help="the judged MuJoCo column's timestep, s (default: its contact's, 2e-5 s for involute; 1e-5 "
+                   "halves the involute contact's discretisation error of the mesh dynamics: "
+                   "docs/mbsim-convergence.md)")
     p.add_argument("--no-cache", action="store_true", help="recompute even when cached results match")
     p.add_argument("--speed-unit", choices=("rpm", "deg/s"), default="rpm",
                    help="unit of the output-speed figure: rpm (r/min and rad/s^2, default) or deg/s (deg/s, deg/s^2)")
@@ -123,13 +127,19 @@ def column_runs(names: list[str], args) -> list:
     """The runs of this comparison (:func:`comparison.columns.select` with the command's options)."""
     from comparison import columns
 
-    return columns.select(
+    runs = columns.select(
         names,
         option_overrides={"lumped": ("support_crank", args.lumped_support_crank, None),
                           **({"mbsim": ("contact_model", args.mbsim_contact, CONTACT_MODELS[0])}
                              if args.mbsim_contact is not None else {})},
         show_others={"lumped": not args.no_show_other_lumped, "mbsim": not args.no_show_other_contact},
     )
+    step = getattr(args, "mbsim_timestep", None)
+    if step is None:
+        return runs
+    return [columns.with_option(r, "timestep", float(step), None) if r.solver == "mbsim" and r.judged else r
+            for r in runs]
+
 
 
 def run(args: argparse.Namespace) -> int:
@@ -151,9 +161,10 @@ def _validate(args: argparse.Namespace):
     from comparison import metrics
     from comparison.common import check_number, require_sampling, require_steady_window
     from comparison.runs import check_run_size
-    from reducer.errors import DesignError
+    from reducer.errors import DesignError, SolverError
 
     check_number("--settle", args.settle, "s", minimum=0)
+    check_number("--mbsim-timestep", args.mbsim_timestep, "s", minimum=1e-8, maximum=1e-3)
     names = [s.strip() for s in args.solvers.split(",") if s.strip()]
     if not names or len(names) > 2 or len(set(names)) < len(names) or any(n not in SOLVERS for n in names):
         raise DesignError(f"--solvers {args.solvers}: not allowed; one or two of {', '.join(SOLVERS)}, "
@@ -161,10 +172,20 @@ def _validate(args: argparse.Namespace):
     settle = metrics.DEFAULT_SETTLE_S if args.settle is None else args.settle
 
     def checks(design, case):
-        # both solvers record at 20 kHz: lumped.solve.DEFAULT_SAMPLE_RATE_HZ, 1 / mbsim.run.DEFAULT_RECORD_INTERVAL_S
+        # the lumped solver records at 20 kHz (lumped.solve.DEFAULT_SAMPLE_RATE_HZ), MuJoCo at 25 kHz
+        # (1 / mbsim.run.DEFAULT_RECORD_INTERVAL_S): the lower rate bounds the speed
         require_sampling(args, design, case, rate_hz=20_000.0, what="the solvers' output")
         for name in names:
             check_run_size(name, case, what=f"the {name} run of {case.duration_s:.4g} s simulated")
+        if "mbsim" in names and args.mbsim_timestep is not None:  # the run's own check, before any solver runs
+            from mbsim import contacts
+            from mbsim.run import check_timestep
+
+            cls = contacts.get(args.mbsim_contact or columns_judged_contact())
+            try:
+                check_timestep(design, args.mbsim_timestep, mesh_stiffness_N_per_m=cls.stiffness_bound(design, case))
+            except SolverError as exc:
+                raise DesignError(f"--mbsim-timestep {args.mbsim_timestep:g}: {exc}") from None
 
     design, case_name, case = resolve_case(args, steady_start=lambda c: c.ramp_time_s + settle,
                                            what="the comparison (ramp + --settle)", checks=checks)
@@ -215,6 +236,8 @@ def _run(args, design, case_name, case, settle, names, runs, out_dir) -> int:
                                for k, v in {**results, **shown}.items()},
         "short_run": bool(args.duration is None and not args.full),
         "mbsim_contact": (args.mbsim_contact or columns_judged_contact()) if "mbsim" in names else None,
+        "mbsim_timestep_s": (float(results["mbsim"].attrs.get("timestep_s", float("nan"))) if "mbsim" in results
+                             else None),
         "lumped_stiffness_model": (results["lumped"].attrs.get("lumped_stiffness_model") if "lumped" in results
                                    else None),
     }

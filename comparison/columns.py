@@ -61,7 +61,8 @@ def judged_spec(solver: str, columns: tuple[RunSpec, ...] = COLUMNS) -> RunSpec:
     return found[0]
 
 
-def _with_option(spec: RunSpec, key: str, value, default) -> RunSpec:
+def with_option(spec: RunSpec, key: str, value, default) -> RunSpec:
+    """``spec`` with option ``key`` set to ``value`` (left out when it equals ``default``)."""
     opts = {k: v for k, v in spec.options if k != key}
     if value != default:
         opts[key] = value
@@ -93,11 +94,11 @@ def select(solvers: list[str], *, option_overrides: dict[str, tuple[str, object,
         if value == old:
             continue
         before = judged[j]
-        judged[j] = _with_option(before, key, value, default)
+        judged[j] = with_option(before, key, value, default)
         others = {k: v for k, v in before.options if k != key}
         for k, c in enumerate(shown):
             # the shown twin of the new judged run (the same options but this one) takes the old judged value
             twin = {kk: v for kk, v in c.options if kk != key} == others
             if c.solver == solver and twin and c.option_dict().get(key, default) == value:
-                shown[k] = replace(_with_option(c, key, old, default), column=f"{solver}_{old}")
+                shown[k] = replace(with_option(c, key, old, default), column=f"{solver}_{old}")
     return judged + shown

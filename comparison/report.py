@@ -555,7 +555,9 @@ def _variant_lines(result: dict, meta: dict) -> list[str]:
         lines.append(f"Judged lumped column: support crank {variant['judged']} ({what[variant['judged']]})"
                      + (f"; {judged_mesh}." if judged_mesh else "."))
     if meta.get("mbsim_contact") in contact:
-        lines.append(f"Judged MuJoCo column: {contact[meta['mbsim_contact']]}.")
+        step = meta.get("mbsim_timestep_s")
+        lines.append(f"Judged MuJoCo column: {contact[meta['mbsim_contact']]}"
+                     + (f", timestep {step:g} s." if step is not None and math.isfinite(step) else "."))
     shown = []
     for name, info in result.get("shown_results", {}).items():
         crank, model = info.get("lumped_support_crank"), info.get("contact_model")

@@ -60,3 +60,20 @@ def test_moving_the_judged_flag_is_a_one_line_change():
                                                     ("lumped_table2", False), ("lumped_prescribed", False)]
     with pytest.raises(DesignError, match="judged"):
         columns.select(["lumped"], columns=(*columns.COLUMNS, ltca))  # two judged lumped columns
+
+
+def test_mbsim_timestep_goes_to_the_judged_mujoco_column_only():
+    """``compare --mbsim-timestep S``: the judged MuJoCo run takes ``timestep`` (part of its cache key); the shown
+    contacts and the lumped runs keep their options; without it nothing changes."""
+    from argparse import Namespace
+
+    from comparison.cmd_compare import column_runs
+
+    args = Namespace(lumped_support_crank="free", mbsim_contact=None, no_show_other_lumped=False,
+                     no_show_other_contact=False, mbsim_timestep=None)
+    plain = _names(column_runs(["lumped", "mbsim"], args))
+    args.mbsim_timestep = 1e-5
+    stepped = _names(column_runs(["lumped", "mbsim"], args))
+    assert stepped[1] == ("mbsim", True, {"contact_model": "involute", "timestep": 1e-5})
+    assert stepped[:1] + stepped[2:] == plain[:1] + plain[2:]
+    assert plain[1] == ("mbsim", True, {"contact_model": "involute"})

@@ -463,6 +463,8 @@ def test_the_run_size_estimate_covers_a_real_run(design):
     (["vp", "--duration", "0.02", "--timestep", "-1"], ["--timestep -1"]),
     (["vp", "--duration", "0.02", "--timestep", "1e-12"], ["--timestep 1e-12", ">= 1e-08 s"]),
     (["compare", "--settle", "nan"], ["--settle nan"]),
+    (["compare", "--mbsim-timestep", "-1"], ["--mbsim-timestep -1"]),
+    (["compare", "--mbsim-timestep", "1e-4"], ["--mbsim-timestep 0.0001", "not allowed", "omega dt <= 1.2"]),
     (["compare", "--duration", "0.11"], ["--duration 0.11 s", "too short"]),
     (["compare", "--rpm", "0.001"], ["too short", "mesh cycle", "0.001 r/min"]),
     (["compare", "--duration", "1e7"], ["memory", "745 TiB"]),
