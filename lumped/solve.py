@@ -37,9 +37,12 @@ import numba
 import numpy as np
 
 from lumped import model
+from reducer import jitcache
 from reducer import kinematics as kin
 from reducer.errors import DesignError, SolverError
 from reducer.results import make_result
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 log = logging.getLogger(__name__)
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from mbsim.measures import measure_row, record_stop, set_drive
 from mbsim.stepping import add_pair_force
-from reducer import ltca
+from reducer import jitcache, ltca
 from reducer.compliance import pair_compliance
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
@@ -48,6 +48,8 @@ from reducer.tooth_contact import (
     N_COLUMNS,
     mesh_contacts,
 )
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 WINDOW_TEETH = 14
 """Teeth examined before the pitch-point direction for the drive flanks (after it for the coast flanks): at 2.7x

@@ -22,9 +22,9 @@ measures: the positions, velocities and bearing forces of a record are those of 
 earlier). ``mj_step1`` computes only what the next step's ``mj_step1`` computes again from the same state, so
 the run itself is unchanged (tests/mbsim/test_records.py).
 
-These functions are compiled into the cached loops of :mod:`mbsim.involute` and :mod:`mbsim.planar`; numba
-invalidates a cache only when the cached function's own file changes, so after a change here clear those modules'
-caches (``mbsim/__pycache__/*.nbi``, ``*.nbc``) or they keep the former code.
+These functions are compiled into the cached loops of :mod:`mbsim.involute` and :mod:`mbsim.planar`. numba alone
+would keep those loops' cached code until their own files change; the suite's cache stamp (:mod:`reducer.jitcache`,
+since 2026-12-15) recompiles them after a change here too.
 """
 
 from __future__ import annotations
@@ -36,7 +36,10 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
+from reducer import jitcache
 from reducer.kinematics import step_ramp_jit
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 SUM_BOUND = 1e300
 """The records loop stops at a record whose ``sum |qacc|`` is not below this: a sum of the accelerations (the

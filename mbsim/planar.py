@@ -39,9 +39,12 @@ from mbsim import params, pruning, teeth
 from mbsim.measures import measure_row, record_stop, set_drive
 from mbsim.pruning import PairTable, select_pairs
 from mbsim.stepping import add_pair_force, step_functions
+from reducer import jitcache
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 SLACK_SAFETY = 2.0  # factor on the per-step travel bound of the pair skipping (_contact_forces)
 

@@ -28,9 +28,11 @@ import numpy as np
 import shapely
 
 from mbsim import params, teeth
-from reducer import profiles
+from reducer import jitcache, profiles
 from reducer.gears import InternalPair
 from reducer.kinematics import nominal_output_angle, plate_centre, plate_tooth_turn
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 SAFETY = 2.0  # g_max = SAFETY x the static approach under the case's load (gap_threshold)
 MIN_GAP_M = 30e-6  # g_max is never below this

@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from reducer import jitcache
 from reducer import kinematics as kin
 from reducer.compliance import PairCompliance, pair_compliance, pair_compliance_model
 from reducer.errors import DesignError
@@ -53,6 +54,8 @@ from reducer.tooth_contact import (
     mesh_contacts,
     pair_geometry,
 )
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 GAP_WINDOW_M = 300e-6
 """Contacts whose rigid gap exceeds this are not examined (the largest mesh approach is tens of micrometres)."""

@@ -13,7 +13,10 @@ import numpy as np
 
 from mbsim import params, pruning, teeth
 from mbsim.contacts.base import ContactPlan, ToothContact
+from reducer import jitcache
 from reducer.errors import DesignError
+
+jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 
 def tooth_solref(model: mujoco.MjModel, contact: params.ContactParams) -> tuple[float, float]:

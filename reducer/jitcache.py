@@ -1,0 +1,89 @@
+"""numba's on-disk caches of the suite, keyed on every compiled source of the suite, not only the function's own file.
+
+numba keeps a cached compiled function until the source file that defines it changes. But a cached function of
+this suite compiles in the functions it calls from other files (``mbsim.involute.records`` inlines
+``mbsim.measures.measure_row`` and the tooth-pair functions of ``reducer.tooth_contact``), so an edit, a
+``git pull`` or a checkout that changes only such a callee left the stale machine code in use: wrong results, or a
+crash when the data layout had changed (seen on 2026-12-15: ``threering compare`` segfaulted after a checkout of
+the previous commit over the newer caches).
+
+:func:`install` puts two cache locators in front of numba's own for the files of ``reducer/``, ``mbsim/`` and
+``lumped/``: the same places as numba's (``NUMBA_CACHE_DIR`` when set, else ``__pycache__`` beside the file), and a
+source stamp that adds :func:`compiled_sources_digest`, a sha256 over every source file of those packages that
+uses numba. Any change to one of them makes numba find the index stale and compile afresh (once). Files outside
+the suite keep numba's own locators. Every module that caches compiled functions calls :func:`install` before its
+first ``cache=True`` decorator (the locator is chosen at decoration).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+from numba.core import caching
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("reducer", "mbsim", "lumped")
+
+
+def _suite_file(py_file: str) -> bool:
+    try:
+        rel = Path(py_file).resolve().relative_to(ROOT)
+    except ValueError:
+        return False
+    return len(rel.parts) > 1 and rel.parts[0] in PACKAGES
+
+
+def sources_digest(root: Path, packages=None) -> str:
+    """sha256 (hex) over the relative path and the content of every ``.py`` file under ``root / package`` that
+    mentions numba (the files whose functions compiled code can call); ``packages`` None: :data:`PACKAGES`."""
+    h = hashlib.sha256()
+    for package in PACKAGES if packages is None else packages:
+        for path in sorted((root / package).rglob("*.py")):
+            data = path.read_bytes()
+            if b"numba" in data:
+                h.update(path.relative_to(root).as_posix().encode())
+                h.update(b"\0")
+                h.update(data)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def compiled_sources_digest() -> str:
+    """:func:`sources_digest` of the suite, read once per process."""
+    return sources_digest(ROOT)
+
+
+class _SuiteStamp:
+    """The source stamp of numba's locator plus the digest of the suite's compiled sources."""
+
+    def get_source_stamp(self):
+        return (super().get_source_stamp(), compiled_sources_digest())
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not _suite_file(py_file):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+# numba's names (public since 0.60; with a leading underscore before)
+_CACHE_IMPL = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+_USER_LOCATOR = getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator
+_IN_TREE_LOCATOR = getattr(caching, "InTreeCacheLocator", None) or caching._InTreeCacheLocator
+
+
+class SuiteUserProvidedCacheLocator(_SuiteStamp, _USER_LOCATOR):
+    """numba's ``NUMBA_CACHE_DIR`` locator with the suite's stamp."""
+
+
+class SuiteInTreeCacheLocator(_SuiteStamp, _IN_TREE_LOCATOR):
+    """numba's ``__pycache__`` locator with the suite's stamp."""
+
+
+def install() -> None:
+    """Put the suite's locators first in numba's list (once per process; numba's order otherwise kept)."""
+    locators = _CACHE_IMPL._locator_classes
+    if SuiteInTreeCacheLocator not in locators:
+        locators[0:0] = [SuiteUserProvidedCacheLocator, SuiteInTreeCacheLocator]

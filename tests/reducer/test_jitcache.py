@@ -1,0 +1,94 @@
+"""numba's caches of the suite are keyed on every compiled source (reducer/jitcache.py): a callee's change in
+another file recompiles the caller, where numba's own stamp (the caller's file only) kept the stale machine code."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+from reducer import jitcache
+
+CALLEE = "from numba.extending import register_jitable\n\n\n@register_jitable\ndef f(x):\n    return x + {value}\n"
+CALLER = textwrap.dedent("""\
+    import numba
+
+    from reducer import jitcache
+
+    jitcache.install()
+
+    from pkg.callee import f  # noqa: E402
+
+
+    @numba.njit(cache=True)
+    def g(x):
+        return f(x)
+    """)
+RUN = textwrap.dedent("""\
+    import sys
+    from pathlib import Path
+
+    from reducer import jitcache
+
+    root = Path(sys.argv[1])
+    sys.path.insert(0, str(root))
+    if sys.argv[2] == "suite":
+        jitcache.ROOT, jitcache.PACKAGES = root, ("pkg",)
+    else:  # numba's own locators only
+        jitcache.install = lambda: None
+    from pkg.caller import g
+
+    print(g(1.0))
+    """)
+
+
+def _tree(root: Path, value: float) -> None:
+    (root / "pkg").mkdir(parents=True, exist_ok=True)
+    (root / "pkg" / "__init__.py").write_text("")
+    (root / "pkg" / "callee.py").write_text(CALLEE.format(value=value))
+    (root / "pkg" / "caller.py").write_text(CALLER)
+
+
+def _g_of_one(root: Path, mode: str) -> float:
+    script = root / "run.py"
+    script.write_text(RUN)
+    repo = Path(jitcache.__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, str(script), str(root), mode], capture_output=True, text=True, check=True,
+                         cwd=repo, env={"PYTHONPATH": str(repo), "PATH": "/usr/bin:/bin"})
+    return float(out.stdout.strip())
+
+
+def test_a_callee_change_in_another_file_recompiles_the_cached_caller(tmp_path):
+    """Two processes, the callee's file changed between them (10 -> 20): with the suite's locators the second
+    process gives the new value; with numba's own (the control) it keeps the stale cached code."""
+    for mode, second in (("suite", 21.0), ("numba", 11.0)):
+        root = tmp_path / mode
+        _tree(root, 10.0)
+        assert _g_of_one(root, mode) == 11.0
+        _tree(root, 20.0)
+        assert _g_of_one(root, mode) == second, mode
+
+
+def test_the_digest_covers_the_files_that_use_numba(tmp_path):
+    """A change to a file that mentions numba changes the digest; a change to one that does not, does not."""
+    _tree(tmp_path, 10.0)
+    (tmp_path / "pkg" / "plain.py").write_text("X = 1\n")
+    before = jitcache.sources_digest(tmp_path, ("pkg",))
+    (tmp_path / "pkg" / "plain.py").write_text("X = 2\n")
+    assert jitcache.sources_digest(tmp_path, ("pkg",)) == before
+    _tree(tmp_path, 30.0)
+    assert jitcache.sources_digest(tmp_path, ("pkg",)) != before
+
+
+def test_the_suites_cached_functions_use_the_suites_stamp():
+    """The compiled functions the runs cache (one per package) are located by the suite's locators, whose stamp
+    carries the digest of the suite's compiled sources."""
+    from lumped import solve
+    from mbsim import measures
+    from reducer import ltca
+
+    for fn in (measures.measure_row, ltca._cycle, solve.rhs_compiled):
+        locator = fn._cache._impl._locator
+        assert isinstance(locator, (jitcache.SuiteInTreeCacheLocator, jitcache.SuiteUserProvidedCacheLocator))
+        assert locator.get_source_stamp()[1] == jitcache.compiled_sources_digest()
