@@ -55,18 +55,22 @@ def _g_of_one(root: Path, mode: str) -> float:
     script.write_text(RUN)
     repo = Path(jitcache.__file__).resolve().parent.parent
     out = subprocess.run([sys.executable, str(script), str(root), mode], capture_output=True, text=True, check=True,
-                         cwd=repo, env={"PYTHONPATH": str(repo), "PATH": "/usr/bin:/bin"})
+                         cwd=repo, env={"PYTHONPATH": str(repo), "PATH": "/usr/bin:/bin",
+                                        # no bytecode cache: a source rewritten within the same second at the same
+                                        # size would otherwise be imported from its stale .pyc
+                                        "PYTHONDONTWRITEBYTECODE": "1"})
     return float(out.stdout.strip())
 
 
 def test_a_callee_change_in_another_file_recompiles_the_cached_caller(tmp_path):
-    """Two processes, the callee's file changed between them (10 -> 20): with the suite's locators the second
-    process gives the new value; with numba's own (the control) it keeps the stale cached code."""
-    for mode, second in (("suite", 21.0), ("numba", 11.0)):
+    """Two processes, the callee's file changed between them (10 -> 200, another size too, so that Python itself
+    never takes the old source's bytecode): with the suite's locators the second process gives the new value;
+    with numba's own (the control) it keeps the stale cached code."""
+    for mode, second in (("suite", 201.0), ("numba", 11.0)):
         root = tmp_path / mode
         _tree(root, 10.0)
         assert _g_of_one(root, mode) == 11.0
-        _tree(root, 20.0)
+        _tree(root, 200.0)
         assert _g_of_one(root, mode) == second, mode
 
 
