@@ -141,9 +141,10 @@ def measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_
     The support bearing's force is that of the bushing actuators ``n{i}_support_x`` / ``_y``
     (:mod:`mbsim.builder`): their length (the pin's offset from the support hole in the plate's frame) and its
     rate computed here from the sites' positions and velocities (:func:`bushing_offset`: MuJoCo's
-    ``actuator_length`` and ``actuator_velocity`` to rounding, tests/mbsim/test_measures.py; ``mj_step1`` computes
-    those but not yet ``actuator_force``), MuJoCo's affine bias on them the force on the pin, its negative the
-    force on the plate."""
+    ``actuator_length`` and ``actuator_velocity`` to rounding, tests/mbsim/test_measures.py; computed here because
+    the record-by-record path refreshes the kinematics without MuJoCo's transmission stage, which the Python
+    bindings do not expose, and ``actuator_force`` after a step is the step start's), MuJoCo's affine bias on them
+    the force on the pin, its negative the force on the plate."""
     n = sums.shape[0]
     theta_c = qpos[iq[0]]
     omega_c = qvel[iq[5]]
