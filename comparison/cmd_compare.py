@@ -134,11 +134,10 @@ def column_runs(names: list[str], args) -> list:
                              if args.mbsim_contact is not None else {})},
         show_others={"lumped": not args.no_show_other_lumped, "mbsim": not args.no_show_other_contact},
     )
-    step = getattr(args, "mbsim_timestep", None)
-    if step is None:
+    if args.mbsim_timestep is None:
         return runs
-    return [columns.with_option(r, "timestep", float(step), None) if r.solver == "mbsim" and r.judged else r
-            for r in runs]
+    return [columns.with_option(r, "timestep", float(args.mbsim_timestep), None) if r.solver == "mbsim" and r.judged
+            else r for r in runs]
 
 
 

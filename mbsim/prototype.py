@@ -123,7 +123,11 @@ class Prototype:
             iq += [q[f"{p}_input_rot"], dq[f"{p}_input_x"], dq[f"{p}_input_y"], site, body,
                    int(model.body_rootid[body]), pin, hole, pin_body, int(model.body_rootid[pin_body])]
         self._iq = np.array(iq, dtype=np.int64)
-        bias = model.actuator_biasprm[self.idx.act["n1_support_x"]]  # every support bushing's (-k, -c)
+        biases = model.actuator_biasprm[builder.support_bushings(model), 1:3]
+        if not np.all(biases == biases[0]):  # the measures take one (-k, -c) for every support bushing
+            raise SolverError(f"the support bushings differ in their bias (-k, -c): {biases.tolist()}; the measures "
+                              "need them equal")
+        bias = (0.0, *biases[0])
         self._fq = np.array([self.ratio, self.a_w, self.alpha_w, self.rb1, self.rb2, bias[1], bias[2], *self.phases])
         self._col = np.array([self.layout.offset[k] for k in MeasureLayout.NAMES], dtype=np.int64)
         self._row = np.zeros(self.layout.width)
