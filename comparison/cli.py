@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import importlib
 import logging
 import signal
@@ -160,5 +161,20 @@ def main(argv: list[str] | None = None) -> int:
                     signal.signal(s, handler)
         return 128 + int(signum)
 
+def console() -> int:
+    """The ``threering`` executable: :func:`main`, then ``gc.freeze()`` before the interpreter exits.
+
+    The interpreter's teardown runs the cycle collector over every object still alive, several times, and a
+    command that imported numba, pandas, xarray and dask leaves about a million: 0.21 s of the 1.6 s the
+    default ``vp --no-figures`` took (docs/benchmarks.md). Frozen objects are skipped by those collections and
+    are still freed by their reference counts; atexit handlers and stream flushes run as before. Only the
+    executable does this: :func:`main` called in-process (the tests) leaves the collector alone.
+    """
+    try:
+        return main()
+    finally:
+        gc.freeze()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console())

@@ -98,12 +98,15 @@ _FIGURES = (("fig16_output_motion", "plot_output_motion"), ("fig17_mesh_force", 
 
 def _run(args, design, case_name, case, out, result_name, figures) -> int:
     from mbsim import run as vp
-    from reducer.results import save_result
 
     options = {"prune": not args.no_prune, "contact_model": args.contact, "n_slices": args.slices}
     if args.timestep is not None:
         options["timestep"] = args.timestep
-    ds = vp.run(design, case, case_name=case_name, progress=not args.json, **options)
+    # what this command imports after the run, imported while it steps (mbsim.run.prefetch_modules)
+    prefetch = ("reducer.results", "mbsim.convergence") + (("mbsim.plots",) if figures else ())
+    ds = vp.run(design, case, case_name=case_name, progress=not args.json, prefetch=prefetch, **options)
+    from reducer.results import save_result
+
     result_path = out.save(result_name, lambda p: save_result(ds, p))
     if figures:
         from mbsim import plots  # matplotlib: only when figures are drawn

@@ -131,7 +131,7 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
     return touching
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos,
            cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check):
     """``nstep`` MuJoCo steps with the involute tooth forces of each step's start state (``step1``/``step2``:
@@ -150,7 +150,7 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
     return nstep, touching
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g, pc, out_body, plate_body, gamma,
             lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
             skip_dt, qpos, qvel, qacc, site_xpos, site_xmat, qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip,

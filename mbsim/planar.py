@@ -253,7 +253,7 @@ def _world_centroids(xpos, xmat, plate_body, pl_c, out):
                 out[i, k, q, 1] = xpos[b, 1] + s * pl_c[i, k, q, 0] + c * pl_c[i, k, q, 1]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com,
            xfrc, plate_body, pl_c, centroid, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v,
            out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints,
@@ -281,7 +281,7 @@ def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos,
     return count, ncand, touching
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, count, update_steps, qpos, jc, jw,
             xpos, xmat, xipos, cvel, subtree_com, xfrc, plate_body, pl_c, centroid, phase, z1, pair_kind, pair_dj,
             pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid,

@@ -25,12 +25,14 @@ forces through the contact model (:mod:`mbsim.contacts`); the run steps the phys
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
+import threading
 import time as _time
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from mbsim import builder, calibrate, contacts
 from mbsim.builder import BuildOptions, ContactParams
@@ -38,8 +40,10 @@ from mbsim.prototype import Indices, MeasureLayout, Prototype  # noqa: F401 - re
 from reducer.errors import SolverError
 from reducer.gears import GearGeometry
 from reducer.kinematics import speed_ratio
-from reducer.results import make_result
 from reducer.units import rad_per_s_to_rpm
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 log = logging.getLogger(__name__)
 
@@ -131,6 +135,7 @@ def run(
     contact_model: str = "mesh",
     flank_points: int | None = None,
     tooth_beam_points: int = 400,
+    prefetch: tuple[str, ...] = (),
 ) -> xr.Dataset:
     """Run the virtual prototype over ``case`` and return the result dataset (schema of reducer.results).
 
@@ -143,7 +148,9 @@ def run(
     reference) or "planar" (the same pieces and candidate pairs collided in the plane by :mod:`mbsim.planar`,
     faster; always pruned). ``n_slices`` / ``flank_points``: the tooth pieces' refinement (None: the defaults of
     :mod:`mbsim.teeth`; refinement studies only, with a contact calibrated for those pieces). ``tooth_beam_points``:
-    the involute contact's tooth-compliance tables (refinement studies).
+    the involute contact's tooth-compliance tables (refinement studies). ``prefetch``: modules the caller needs
+    after the run (its figures, its summary), imported with the result's own (:data:`RESULT_MODULES`) in a thread
+    while the compiled loop steps (:func:`prefetch_modules`).
     """
     proto = prototype_for_run(design, case, timestep=timestep, contact=contact, prune=prune, n_slices=n_slices,
                               integrator=integrator, check=check, contact_model=contact_model,
@@ -169,21 +176,22 @@ def run(
     defl = proto.layout.columns["mesh_deflection"][0]
     plan = proto.record_plan(every, slip)
     r = 1
-    while r < n_rec:  # in calls of RECORDS_PER_CALL records: the progress bar moves, an interrupt is seen
-        end = proto.advance_records(rows, times, r, min(n_rec, r + RECORDS_PER_CALL), plan)
-        proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
-        row = rows[end - 1]
-        if np.max(np.abs(row[defl])) > slip:
-            rec = proto.layout.record(row)
-            raise SolverError(
-                f"the MuJoCo run lost the mesh at t = {times[end - 1]:.6g} s: mesh deflections "
-                f"{np.round(rec['mesh_deflection'] * 1e6, 1).tolist()} um exceed {slip * 1e6:.0f} um (a quarter "
-                f"base pitch: teeth passed through each other; output speed {rec['output_speed']:.4g} rad/s against "
-                f"the kinematic {ratio * rec['input_speed']:.4g} rad/s); reduce the timestep (now {timestep:g} s)")
-        if bar is not None:
-            bar.update(every * (end - r))
-        r = end
-    wall = _time.perf_counter() - wall0
+    imports = None
+    try:
+        while r < n_rec:  # in calls of RECORDS_PER_CALL records: the progress bar moves, an interrupt is seen
+            end = proto.advance_records(rows, times, r, min(n_rec, r + RECORDS_PER_CALL), plan)
+            if imports is None:  # after the first call: it loaded the compiled loop (numba's dispatch needs the GIL)
+                imports = prefetch_modules(RESULT_MODULES + tuple(prefetch))
+            proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
+            if np.max(np.abs(rows[end - 1, defl])) > slip:
+                raise _mesh_lost(proto, rows[end - 1], times[end - 1], slip, ratio, timestep)
+            if bar is not None:
+                bar.update(every * (end - r))
+            r = end
+        wall = _time.perf_counter() - wall0  # the stepping's (the wait for the imports below is not)
+    finally:
+        if imports is not None:  # joined before any import of this thread's (two threads importing one module
+            imports.join()  # can deadlock), also when the run stops with an error
     if bar is not None:
         bar.close()
     variables = proto.layout.variables(rows)
@@ -202,6 +210,8 @@ def run(
         "mbsim_steady_start_s": steady_start(case),
         "mbsim_z2": design.plate_gear.teeth,
     }
+    from reducer.results import make_result
+
     return make_result(
         solver="mbsim",
         design=design,
@@ -212,6 +222,43 @@ def run(
         coords={"bearing": bearing_names(design), "dof": dof_names(design)},
         attrs=attrs,
     )
+
+
+def _mesh_lost(proto, row, t, slip, ratio, timestep) -> SolverError:
+    rec = proto.layout.record(row)
+    return SolverError(
+        f"the MuJoCo run lost the mesh at t = {t:.6g} s: mesh deflections "
+        f"{np.round(rec['mesh_deflection'] * 1e6, 1).tolist()} um exceed {slip * 1e6:.0f} um (a quarter "
+        f"base pitch: teeth passed through each other; output speed {rec['output_speed']:.4g} rad/s against "
+        f"the kinematic {ratio * rec['input_speed']:.4g} rad/s); reduce the timestep (now {timestep:g} s)")
+
+
+RESULT_MODULES = ("reducer.results",)
+"""The modules :func:`run` needs after stepping: imported while it steps (:func:`prefetch_modules`)."""
+
+
+def prefetch_modules(names) -> threading.Thread:
+    """Import ``names`` in a daemon thread and return it (join it before importing anything else).
+
+    The compiled stepping loops release the GIL (``nogil``: they call only MuJoCo's C functions, whose Python
+    callbacks take the GIL themselves, MuJoCo's python.rst), so on a second core the imports of xarray, pandas and
+    dask (0.4-0.5 s on the machine of docs/benchmarks.md) cost no wall time while the run steps. A module that
+    fails to import here is left to fail where it is imported for use, with its own error. xarray imports its
+    duck-array modules (dask) on the first array it wraps; :func:`reducer.results.warm_up` makes that happen here.
+    """
+    def work():
+        for name in names:
+            try:
+                module = importlib.import_module(name)
+                warm = getattr(module, "warm_up", None)
+                if callable(warm):
+                    warm()
+            except Exception:  # noqa: BLE001 - the import for use raises it, with its own error
+                log.debug("prefetch of %s failed", name, exc_info=True)
+
+    thread = threading.Thread(target=work, name="threering-prefetch", daemon=True)
+    thread.start()
+    return thread
 
 
 def steady_start(case) -> float:

@@ -63,6 +63,13 @@ def _case_attrs(case) -> dict[str, object]:
     return out
 
 
+def warm_up() -> None:
+    """Wrap one small array as xarray does a result's: xarray imports its duck-array modules (dask, when
+    installed: 0.2 s) on the first array it wraps, so that a caller can pay it early (:func:`mbsim.run.prefetch_modules`
+    does it while the prototype steps)."""
+    xr.Dataset({"warm_up": ("time", np.zeros(1))})
+
+
 def make_result(
     *,
     solver: str,

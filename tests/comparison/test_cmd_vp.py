@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,3 +73,28 @@ def test_vp_without_figures_imports_neither_pyplot_nor_distributed(tmp_path):
                            "--out", str(tmp_path / "v")], capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert done.stdout.strip().splitlines()[-1] == "0 False False", done.stderr[-2000:]
     assert (tmp_path / "v" / "vp_vp360.nc").is_file()
+
+
+def test_the_executable_freezes_the_collector_after_the_command(monkeypatch):
+    """``threering`` is comparison.cli:console: main's exit code, then gc.freeze (the interpreter's teardown skips
+    the frozen objects: 0.2 s of the vp command, docs/benchmarks.md), also when main raises."""
+    import gc
+    import tomllib
+
+    from comparison import cli
+
+    root = Path(__file__).resolve().parents[2]
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["threering"] == "comparison.cli:console"
+    calls = []
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    monkeypatch.setattr(cli, "main", lambda: 3)
+    assert cli.console() == 3 and calls == ["freeze"]
+
+    def boom():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "main", boom)
+    with pytest.raises(KeyboardInterrupt):
+        cli.console()
+    assert calls == ["freeze", "freeze"]

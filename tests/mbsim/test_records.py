@@ -119,3 +119,55 @@ def test_compiled_step_ramp_has_the_bits_of_step_ramp():
         assert [kin.step_ramp_jit(float(t), ramp_time) for t in ts[::97]] == [kin.step_ramp(t, ramp_time)
                                                                               for t in ts[::97]]
     assert kin.step_ramp_jit(0.5, 0.1) == 1.0 and kin.step_ramp_jit(-1.0, 0.1) == 0.0
+
+
+@pytest.mark.parametrize("contact_model", ["involute", "planar"])
+def test_records_loop_releases_the_gil(design, contact_model):
+    """The compiled records loop holds no GIL (``nogil``; mbsim.run.prefetch_modules relies on it): a Python thread
+    counting while one call of the loop runs counts many times during it. With the GIL held for the call (numba's
+    default) the thread would count at most once or twice, when the interpreter hands the GIL over at the call's
+    ends."""
+    import threading
+    import time
+
+    proto = Prototype(design, short_case(design, duration=0.2),
+                      options=vp.BuildOptions(**_options(design, contact_model)))
+    proto.begin()
+    proto.forward()
+    every = max(1, round(vp.DEFAULT_RECORD_INTERVAL_S / proto.options.timestep_s))
+    plan = proto.record_plan(every, 1e-3)
+    n = 2001  # 0.08 s simulated in one call: about 0.1 s of wall
+    rows, times = np.zeros((n, proto.layout.width)), np.zeros(n)
+    proto.advance_records(rows, times, 1, 2, plan)  # loads the compiled loop first (the dispatch needs the GIL)
+    counts, inside, stop = [0], [0, 0], threading.Event()
+
+    def count():
+        while not stop.is_set():
+            counts[0] += 1
+            time.sleep(0)
+
+    thread = threading.Thread(target=count, daemon=True)
+    thread.start()
+    try:
+        time.sleep(0.01)
+        inside[0] = counts[0]
+        t0 = time.perf_counter()
+        end = proto.advance_records(rows, times, 2, n, plan)
+        wall = time.perf_counter() - t0
+        inside[1] = counts[0]
+    finally:
+        stop.set()
+        thread.join()
+    assert end == n
+    assert wall > 0.02, wall  # long enough for the count to say something
+    assert inside[1] - inside[0] > 100, (inside, wall)
+
+
+def test_prefetch_imports_in_a_thread_and_leaves_failures_to_the_import_for_use():
+    import sys
+
+    thread = vp.prefetch_modules(("reducer.results", "no_such_module_of_threering"))
+    thread.join(timeout=60)
+    assert not thread.is_alive()
+    assert "reducer.results" in sys.modules  # and its warm_up ran without error
+    assert "no_such_module_of_threering" not in sys.modules

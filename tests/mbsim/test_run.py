@@ -90,3 +90,15 @@ def test_bearing_forces_balance_the_output(design, short_runs):
     mesh = st["mesh_force_vector"].sum("plate").values.mean(axis=0)
     scale = float(st["mesh_force"].mean())
     assert np.all(np.abs(bearing + mesh) < 0.02 * scale), (bearing, mesh)
+
+
+def test_the_stepping_path_leaves_xarray_to_the_prefetch():
+    """mbsim.run and what it steps with import no xarray (nor pandas, dask): those are imported in a thread while
+    the run steps (mbsim.run.prefetch_modules), 0.4-0.5 s of the vp command otherwise (docs/benchmarks.md)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, mbsim.run, mbsim.contacts, mbsim.involute, comparison.cmd_vp; "
+            "print(sorted(m for m in ('xarray', 'pandas', 'dask') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
