@@ -60,12 +60,12 @@ MAX_CONTACTS = 256
 SLACK_SAFETY = 2.0  # factor on the per-step travel bound of the tooth skipping (reducer.tooth_contact.mesh_contacts)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com,
-                    rootid, xfrc, stats, table, slack, acc, reach, dt):
+                    rootid, xfrc, stats, table, slack, acc, reach, dt, win):
     """Tooth forces of every plate into ``xfrc`` (rows of W and the plates), ``stats`` (N, 5) per plate: normal
     force sum, force on W (x, y), torque on W about its axis, contacts carrying force. ``table`` is scratch
-    (MAX_CONTACTS, N_COLUMNS). Returns the number of loaded contacts.
+    (MAX_CONTACTS, N_COLUMNS), ``win`` (2, 2) int64 scratch of the window. Returns the number of loaded contacts.
 
     ``slack`` (N, 2, z1) and ``acc`` (N,) carry the exact skipping of teeth that cannot touch from step to step
     (:func:`reducer.tooth_contact.mesh_contacts`): ``acc[i]`` grows each call by ``SLACK_SAFETY (|v_p(O1) -
@@ -79,7 +79,6 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
     th1 = math.atan2(xmat[ob, 3], xmat[ob, 0])
     ro = rootid[ob]
     touching = 0
-    win = np.empty((2, 2), dtype=np.int64)
     wo = cvel[ob, 2]
     vox = cvel[ob, 3] - wo * (oy - subtree_com[ro, 1])
     voy = cvel[ob, 4] + wo * (ox - subtree_com[ro, 0])
@@ -131,9 +130,9 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
     return touching
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos,
-           cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check):
+           cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check, win):
     """``nstep`` MuJoCo steps with the involute tooth forces of each step's start state (``step1``/``step2``:
     ``mj_step1``/``mj_step2`` as ctypes functions). Returns ``(steps done, touching)``; stops early when a
     position or speed is not finite (``steps done < nstep``)."""
@@ -141,7 +140,7 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
     for s in range(nstep):
         step1(mp, dp)
         touching = involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
-                                   subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt)
+                                   subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
         step2(mp, dp)
         if check:
             for q in range(qvel.size):
@@ -162,11 +161,12 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
     ``rows[r]``; returns ``(index after the last record done, t, touching)``, stopping after a record at which a
     speed is not finite or :func:`mbsim.measures.record_stop` is true."""
     touching = 0
+    win = np.empty((2, 2), dtype=np.int64)
     for r in range(start, stop):
         set_drive(ctrl, act, drive, t + 0.5 * every * dt)
         done, touching = _steps(step1, step2, every, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta,
                                 xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
-                                skip_dt, qvel, True)
+                                skip_dt, qvel, True, win)
         for _ in range(done):
             t += dt
         times[r] = t
@@ -198,6 +198,7 @@ class InvoluteKernel:
         self.table = np.zeros((MAX_CONTACTS, N_COLUMNS))
         self.slack = np.zeros((n, 2, self.geometry.z1))
         self.acc = np.zeros(n)
+        self.win = np.zeros((2, 2), dtype=np.int64)
         pair = InternalPair.from_design(design)
         # bound on a contact point's distance from W's centre: the plate's root circle plus the eccentricity, 2 mm
         self.reach = pair.gear2.root_diameter / 2 + pair.centre_distance + 2e-3
@@ -210,7 +211,7 @@ class InvoluteKernel:
         self.touching = involute_forces(self.geometry, self.compliance, self.out_body, self.plate_body, self.gamma,
                                         self.lb, self.window, self.beta, data.xpos, data.xmat, data.xipos,
                                         data.cvel, data.subtree_com, self.rootid, data.xfrc_applied, self.stats,
-                                        self.table, self.slack, self.acc, self.reach, self._dt(model))
+                                        self.table, self.slack, self.acc, self.reach, self._dt(model), self.win)
         return self.touching
 
     def _dt(self, model) -> float:
@@ -234,7 +235,7 @@ class InvoluteKernel:
                                      self.out_body, self.plate_body, self.gamma, self.lb, self.window, self.beta,
                                      data.xpos, data.xmat, data.xipos, data.cvel, data.subtree_com, self.rootid,
                                      data.xfrc_applied, self.stats, self.table, self.slack, self.acc, self.reach,
-                                     self._dt(model), data.qvel, True)
+                                     self._dt(model), data.qvel, True, self.win)
         return done
 
     def records(self, model: mujoco.MjModel, data: mujoco.MjData, plan, rows, times, start: int, stop: int,

@@ -68,7 +68,7 @@ class RecordPlan:
     badqacc: int
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def set_drive(ctrl, act, drive, t):
     """The controls of :meth:`mbsim.prototype.Prototype.set_controls` at time ``t`` (s), the same arithmetic:
     speed ``omega step_ramp(t, T)`` on both drive actuators, load ``T_load step_ramp(t, T)``."""
@@ -78,7 +78,7 @@ def set_drive(ctrl, act, drive, t):
     ctrl[act[2]] = drive[2] * r
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
     """True when the runner's checks of this record might fail: a bad-acceleration warning, ``sum |qacc|`` not
     below :data:`SUM_BOUND` (or not finite), or a mesh deflection beyond ``slip`` in magnitude."""
@@ -95,7 +95,7 @@ def record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
     return False
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def site_velocity(site_xpos, cvel, subtree_com, s, body, root):
     """(vx, vy, wz): a site's velocity in the world frame (``mj_objectVelocity``, flg_local 0): ``cvel`` about the
     root's subtree centre of mass, moved to the site."""
@@ -106,7 +106,7 @@ def site_velocity(site_xpos, cvel, subtree_com, s, body, root):
     return cvel[body, 3] - (dy * wz - dz * wy), cvel[body, 4] - (dz * wx - dx * wz), wz
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def bushing_offset(site_xpos, site_xmat, cvel, subtree_com, pin, hole, pin_body, pin_root, plate_body, plate_root):
     """(lx, ly, vx, vy): the length and velocity (m, m/s) of the support bushing actuators, as MuJoCo computes them
     for a site transmission with a refsite: the support pin's offset from the plate's support hole in the hole's
@@ -125,7 +125,7 @@ def bushing_offset(site_xpos, site_xmat, cvel, subtree_com, pin, hole, pin_body,
             r[0] * dvx + r[3] * dvy, r[1] * dvx + r[4] * dvy)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl, sums, iq,
                 fq, col, row):
     """The measures of the module docstring of :mod:`mbsim.run` into ``row`` (see

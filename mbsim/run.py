@@ -28,6 +28,7 @@ from __future__ import annotations
 import importlib
 import logging
 import math
+import sys
 import threading
 import time as _time
 from typing import TYPE_CHECKING
@@ -177,11 +178,13 @@ def run(
     plan = proto.record_plan(every, slip)
     r = 1
     imports = None
+    switch = sys.getswitchinterval()
     try:
         while r < n_rec:  # in calls of RECORDS_PER_CALL records: the progress bar moves, an interrupt is seen
             end = proto.advance_records(rows, times, r, min(n_rec, r + RECORDS_PER_CALL), plan)
             if imports is None:  # after the first call: it loaded the compiled loop (numba's dispatch needs the GIL)
                 imports = prefetch_modules(RESULT_MODULES + tuple(prefetch))
+                sys.setswitchinterval(1e-4)
             proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
             if np.max(np.abs(rows[end - 1, defl])) > slip:
                 raise _mesh_lost(proto, rows[end - 1], times[end - 1], slip, ratio, timestep)
@@ -190,6 +193,7 @@ def run(
             r = end
         wall = _time.perf_counter() - wall0  # the stepping's (the wait for the imports below is not)
     finally:
+        sys.setswitchinterval(switch)
         if imports is not None:  # joined before any import of this thread's (two threads importing one module
             imports.join()  # can deadlock), also when the run stops with an error
     if bar is not None:

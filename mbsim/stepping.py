@@ -40,7 +40,7 @@ def step_functions():
     return _STEP_FUNCTIONS or None
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def add_pair_force(xfrc, xipos, body, other, px, py, pz, fx, fy):
     """A contact force ``(fx, fy, 0)`` at the point ``(px, py, pz)`` (world) on ``body`` and its reaction on
     ``other``, added to their ``xfrc_applied`` rows as force and torque about each body's centre of mass (the

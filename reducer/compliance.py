@@ -160,7 +160,7 @@ def contact_compliance(youngs: float, poisson: float, width: float) -> float:
     return 4.0 * (1.0 - poisson * poisson) / (math.pi * youngs * width)
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _bracket(x, xs):
     """(lo, w): ``x`` lies at the fraction ``w`` between ``xs[lo]`` and ``xs[lo + 1]`` (clamped to the ends)."""
     n = xs.size
@@ -178,7 +178,7 @@ def _bracket(x, xs):
     return lo, (x - xs[lo]) / (xs[hi] - xs[lo])
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def tooth_compliance(beam, youngs, shear, width, foundation, ox, oy, phi, px, py, fx, fy):
     """Compliance (m/N) along the unit force ``f`` on a tooth centred on polar angle ``phi`` of the gear at
     ``(ox, oy)``, at the world point ``p``: bending + shear + axial (+ Sainsot's foundation when ``foundation``)."""
@@ -214,7 +214,7 @@ def tooth_compliance(beam, youngs, shear, width, foundation, ox, oy, phi, px, py
     return lam
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def pair_compliance(pc, x1, y1, phi1, x2, y2, phi2, px, py, fx, fy):
     """Compliance (m/N) of one tooth pair along its contact force: ``f`` on W's tooth (angle ``phi1``), ``-f`` on
     the plate's (angle ``phi2``), at the point ``p`` (world)."""

@@ -364,7 +364,7 @@ PAIR_MAX_CONTACTS = 256
 PAIR_SLACK_SAFETY = 2.0  # factor on the travel bound between two calls of the lumped mesh (mesh_travel)
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def mesh_travel(prev, x1, y1, th1, x2, y2, th2, reach):
     """A bound (m) on how far any point of the plate's gear within ``reach`` of W's centre moved relative to W since
     the poses ``prev`` (6,: x1, y1, th1, x2, y2, th2), to first order: the plate's material point at W's centre
@@ -377,7 +377,7 @@ def mesh_travel(prev, x1, y1, th1, x2, y2, th2, reach):
     return math.sqrt(ux * ux + uy * uy) + abs(d2 - (th1 - prev[2])) * reach
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def mesh_window(g, x1, y1, th1, x2, y2, window, win):
     """The teeth of W examined for one plate, into ``win`` (2, 2): ``window`` teeth before the pitch-point
     direction (from the plate's gear centre towards W's) for the drive flanks, after it for the coast flanks."""
@@ -387,7 +387,7 @@ def mesh_window(g, x1, y1, th1, x2, y2, window, win):
     win[1, 0], win[1, 1] = jc - 1, jc + window
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def contact_load(g, pc, table, c, x1, y1, th1, x2, y2, th2, closing, beta):
     """The pair law of contact ``c`` of a :func:`reducer.tooth_contact.mesh_contacts` table (W at ``(x1, y1)``
     turned by ``th1``, the plate's gear at ``(x2, y2)`` turned by ``th2``), closing at ``closing`` (m/s):

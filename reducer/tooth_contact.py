@@ -149,19 +149,19 @@ def pair_geometry(design) -> PairGeometry:
 # ---------------------------------------------------------------------------------------------------------------
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _wrap(a):
     """Angle in (-pi, pi]."""
     return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _round_half(g, p):
     """Integer n with g - n p in [-p/2, p/2)."""
     return int(math.floor(g / p + 0.5))
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _modification(rho, rho_form, rho_tip, slope, relief, relief_len):
     """Material added (m) at roll length rho of a flank from rho_form to rho_tip (reducer.tooth_errors)."""
     span = rho_tip - rho_form
@@ -174,7 +174,7 @@ def _modification(rho, rho_form, rho_tip, slope, relief, relief_len):
     return out
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _mods(g, rho1, rho2):
     """Material added on both flanks at roll lengths rho1 (W) and rho2 (plate)."""
     m1 = _modification(rho1, g.rb1 * g.uF1, g.rb1 * g.ua1, g.slope, g.relief1, g.relief_len1)
@@ -182,7 +182,7 @@ def _mods(g, rho1, rho2):
     return m1 + m2
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _in_cone(ax, ay, bx, by, nx, ny):
     """Whether direction n lies in the cone spanned by the unit directions a and b (less than pi apart)."""
     c_ab = ax * by - ay * bx
@@ -194,7 +194,7 @@ def _in_cone(ax, ay, bx, by, nx, ny):
     return c_an <= tol and c_nb <= tol
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _put(out, n, gap, px, py, fx, fy, x1, y1, x2, y2, j, k, kind, side, rho1, rho2):
     out[n, C_GAP] = gap
     out[n, C_PX] = px
@@ -211,7 +211,7 @@ def _put(out, n, gap, px, py, fx, fy, x1, y1, x2, y2, j, k, kind, side, rho1, rh
     out[n, C_RHO2] = rho2
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _w_edge(g, x1, y1, phi, side):
     """Centre of W's tip edge on tooth angle phi: (qx, qy, flank normal (out of W), tip normal (out of W))."""
     if side > 0:  # left flank: centre r_b1 e(tau) + w1 e'(tau), tau = phi + psib1 - uc1
@@ -230,7 +230,7 @@ def _w_edge(g, x1, y1, phi, side):
     return qx, qy, nfx, nfy, (qx - x1) / r, (qy - y1) / r
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _p_edge(g, x2, y2, phi, side):
     """Centre of the plate's tip edge on tooth angle phi (side +1: its right flank, the drive side)."""
     if side > 0:  # right flank: centre r_b2 e(tau) + w2 e'(tau), tau = phi - psib2 - uc2; normal out: -e'
@@ -249,7 +249,7 @@ def _p_edge(g, x2, y2, phi, side):
     return qx, qy, nfx, nfy, -(qx - x2) / r, -(qy - y2) / r  # the ring's tip land faces its centre
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def _plate_edge_on_w(g, x1, y1, th1, x2, y2, th2, side, k, j_want):
     """The plate tooth ``k``'s tip edge on this side against W's flank: (valid, partner, gap, px, py, fx, fy, rho1);
     valid only when its partner (the W tooth whose flank it faces) is ``j_want``."""
@@ -287,7 +287,7 @@ def _plate_edge_on_w(g, x1, y1, th1, x2, y2, th2, side, k, j_want):
     return True, j, gap, qx + g.rho2 * nx, qy + g.rho2 * ny, nx, ny, g.rb1 * u1
 
 
-@register_jitable
+@register_jitable(_nrt=False)
 def mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, gap_max, out, slack, acc):
     """Contacts of W and one plate with gap <= ``gap_max`` (m), written to rows of ``out`` (n_max, N_COLUMNS).
 
