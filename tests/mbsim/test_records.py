@@ -171,3 +171,24 @@ def test_prefetch_imports_in_a_thread_and_leaves_failures_to_the_import_for_use(
     assert not thread.is_alive()
     assert "reducer.results" in sys.modules  # and its warm_up ran without error
     assert "no_such_module_of_threering" not in sys.modules
+
+
+def test_run_restores_the_switch_interval_and_joins_its_prefetch(monkeypatch, design):
+    """vp.run shortens the interpreter's switch interval while its prefetch thread imports; a run that ends, and one
+    that stops with an error, leave the interval as it was and no prefetch thread behind."""
+    import sys
+    import threading
+
+    before = sys.getswitchinterval()
+    case = short_case(design, duration=0.03)
+    vp.run(design, case, case_name="short", contact_model="involute")
+    assert sys.getswitchinterval() == before
+
+    def fail(self):
+        raise SolverError("stopped by the test")
+
+    monkeypatch.setattr(Prototype, "check_finite", fail)
+    with pytest.raises(SolverError, match="stopped by the test"):
+        vp.run(design, case, case_name="short", contact_model="involute")
+    assert sys.getswitchinterval() == before
+    assert not any(t.name == "threering-prefetch" and t.is_alive() for t in threading.enumerate())
