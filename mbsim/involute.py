@@ -132,13 +132,16 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos,
-           cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check, win):
+           cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check, win, primed):
     """``nstep`` MuJoCo steps with the involute tooth forces of each step's start state (``step1``/``step2``:
     ``mj_step1``/``mj_step2`` as ctypes functions). Returns ``(steps done, touching)``; stops early when a
-    position or speed is not finite (``steps done < nstep``)."""
+    position or speed is not finite (``steps done < nstep``). ``primed``: the caller has just done ``mj_step1``
+    on this state, so the first step does not repeat it (``mj_step1`` is a function of the positions and
+    velocities alone, not of the controls: the records loop's measures leave it done)."""
     touching = 0
     for s in range(nstep):
-        step1(mp, dp)
+        if s > 0 or not primed:
+            step1(mp, dp)
         touching = involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
                                    subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
         step2(mp, dp)
@@ -162,17 +165,19 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
     speed is not finite or :func:`mbsim.measures.record_stop` is true."""
     touching = 0
     win = np.empty((2, 2), dtype=np.int64)
+    primed = False  # the state's mj_step1 done (by the previous record's measures)
     for r in range(start, stop):
         set_drive(ctrl, act, drive, t + 0.5 * every * dt)
         done, touching = _steps(step1, step2, every, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta,
                                 xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
-                                skip_dt, qvel, True, win)
+                                skip_dt, qvel, True, win, primed)
         for _ in range(done):
             t += dt
         times[r] = t
         row = rows[r]
         if done == every:
             step1(mp, dp)  # the kinematics and passive forces of the state reached (see mbsim.measures)
+            primed = True  # and of the next record's first step
         measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl,
                     stats, iq, fq, col, row)
         if done < every or record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
@@ -235,7 +240,7 @@ class InvoluteKernel:
                                      self.out_body, self.plate_body, self.gamma, self.lb, self.window, self.beta,
                                      data.xpos, data.xmat, data.xipos, data.cvel, data.subtree_com, self.rootid,
                                      data.xfrc_applied, self.stats, self.table, self.slack, self.acc, self.reach,
-                                     self._dt(model), data.qvel, True, self.win)
+                                     self._dt(model), data.qvel, True, self.win, False)
         return done
 
     def records(self, model: mujoco.MjModel, data: mujoco.MjData, plan, rows, times, start: int, stop: int,

@@ -257,14 +257,16 @@ def _world_centroids(xpos, xmat, plate_body, pl_c, out):
 def _steps(step1, step2, nstep, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat, xipos, cvel, subtree_com,
            xfrc, plate_body, pl_c, centroid, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v,
            out_n, out_c, out_r, pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts, hints,
-           slack, reach, dt):
+           slack, reach, dt, primed):
     """``nstep`` steps: ``step1(m, d)``, candidates every ``update_steps`` steps, forces, ``step2(m, d)``
     (``step1``/``step2``: MuJoCo's ``mj_step1``/``mj_step2`` as ctypes functions, passed as arguments so that
     the compiled loop can be cached). Returns ``(count, ncand, touching)``; ``ncand < 0`` when the candidate
-    array overflowed."""
+    array overflowed. ``primed``: the caller has just done ``step1`` on this state; the first step does not
+    repeat it (as :func:`mbsim.involute._steps`)."""
     touching = 0
-    for _ in range(nstep):
-        step1(mp, dp)
+    for s in range(nstep):
+        if s > 0 or not primed:
+            step1(mp, dp)
         if count % update_steps == 0:
             _world_centroids(xpos, xmat, plate_body, pl_c, centroid)
             ncand = select_pairs(qpos[jc], qpos[jw], centroid, phase, z1, pair_kind, pair_dj, pair_iv, pair_niv,
@@ -293,13 +295,14 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, c
     ``(index after the last record done, t, count, ncand, touching)``; stops after a record at which
     :func:`mbsim.measures.record_stop` is true, or at once when the candidate array overflowed (``ncand < 0``)."""
     touching = 0
+    primed = False  # the state's mj_step1 done (by the previous record's measures)
     for r in range(start, stop):
         set_drive(ctrl, act, drive, t + 0.5 * every * dt)
         count, ncand, touching = _steps(step1, step2, every, mp, dp, count, update_steps, qpos, jc, jw, xpos, xmat,
                                         xipos, cvel, subtree_com, xfrc, plate_body, pl_c, centroid, phase, z1,
                                         pair_kind, pair_dj, pair_iv, pair_niv, cand, ncand, out_v, out_n, out_c, out_r,
                                         pl_v, pl_n, pl_nv, pl_r, out_body, rootid, stiffness, damping, stats, contacts,
-                                        hints, slack, reach, skip_dt)
+                                        hints, slack, reach, skip_dt, primed)
         if ncand < 0:
             return r, t, count, ncand, touching
         for _ in range(every):
@@ -307,6 +310,7 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, c
         times[r] = t
         row = rows[r]
         step1(mp, dp)  # the kinematics and passive forces of the state reached (see mbsim.measures)
+        primed = True  # and of the next record's first step
         measure_row(qpos, qvel, qacc, site_xpos, site_xmat, cvel, subtree_com, qfrc_spring, qfrc_damper, ctrl,
                     stats, iq, fq, col, row)
         if record_stop(row, defl, n, slip, qacc, warning_number, badqacc):
@@ -448,7 +452,7 @@ class PlanarContact:
             self.ncand, self.out_v, self.out_n, self.out_c, self.out_r, self.pl_v, self.pl_n, self.pl_nv, self.pl_r,
             self.out_body, self.rootid,
             self.stiffness, self.damping, self.stats, self.contacts, self.hints, self.slack, self.reach,
-            model.opt.timestep if self.skip else 0.0)
+            model.opt.timestep if self.skip else 0.0, False)
         if ncand < 0:
             raise SolverError(f"planar contact: more candidate pairs than the capacity {self.capacity}")
         self.ncand = ncand
