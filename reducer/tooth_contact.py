@@ -212,6 +212,18 @@ def _put(out, n, gap, px, py, fx, fy, x1, y1, x2, y2, j, k, kind, side, rho1, rh
 
 
 @register_jitable(_nrt=False)
+def _foot(dx, dy, rb, w, side, rq2):
+    """``(cos t, sin t)`` of the base-circle angle ``t`` whose involute normal line through a point at ``(dx, dy)``
+    from the gear centre has the roll length ``w = sqrt(rq2 - rb^2)`` (``rq2 = dx^2 + dy^2``): ``t = angle(d) -
+    angle(rb, w)`` for ``side > 0`` (the point ``rb e(t) + w e'(t)``), ``angle(d) + angle(rb, w)`` otherwise
+    (``rb e(t) - w e'(t)``). By the angle-difference and angle-sum formulas, with ``|(rb, w)| = |d|``: no
+    trigonometric call."""
+    if side > 0:
+        return (dx * rb + dy * w) / rq2, (dy * rb - dx * w) / rq2
+    return (dx * rb - dy * w) / rq2, (dy * rb + dx * w) / rq2
+
+
+@register_jitable(_nrt=False)
 def _w_edge(g, x1, y1, phi, side):
     """Centre of W's tip edge on tooth angle phi: (qx, qy, flank normal (out of W), tip normal (out of W))."""
     if side > 0:  # left flank: centre r_b1 e(tau) + w1 e'(tau), tau = phi + psib1 - uc1
@@ -226,7 +238,7 @@ def _w_edge(g, x1, y1, phi, side):
         qx = x1 + g.rb1 * c + g.w1 * s
         qy = y1 + g.rb1 * s - g.w1 * c
         nfx, nfy = s, -c
-    r = math.hypot(qx - x1, qy - y1)
+    r = math.sqrt(g.rb1 * g.rb1 + g.w1 * g.w1)  # |r_b1 e + w1 e'|: e and e' are orthonormal
     return qx, qy, nfx, nfy, (qx - x1) / r, (qy - y1) / r
 
 
@@ -245,7 +257,7 @@ def _p_edge(g, x2, y2, phi, side):
         qx = x2 + g.rb2 * c + g.w2 * s
         qy = y2 + g.rb2 * s - g.w2 * c
         nfx, nfy = -s, c
-    r = math.hypot(qx - x2, qy - y2)
+    r = math.sqrt(g.rb2 * g.rb2 + g.w2 * g.w2)
     return qx, qy, nfx, nfy, -(qx - x2) / r, -(qy - y2) / r  # the ring's tip land faces its centre
 
 
@@ -260,12 +272,12 @@ def _plate_edge_on_w(g, x1, y1, th1, x2, y2, th2, side, k, j_want):
     if rq2 <= g.rb1 * g.rb1:
         return False, -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     w = math.sqrt(rq2 - g.rb1 * g.rb1)
+    ct, st = _foot(dx, dy, g.rb1, w, side, rq2)
+    t = math.atan2(st, ct)
     if side > 0:  # W left flank family: r_b1 e(t) + w e'(t)
-        t = math.atan2(dy, dx) - math.atan2(w, g.rb1)
         u1_0 = _wrap(th1 + g.psib1 - t)
         gap0 = w - g.rho2 - g.rb1 * u1_0
     else:  # W right flank family: r_b1 e(t) - w e'(t)
-        t = math.atan2(dy, dx) + math.atan2(w, g.rb1)
         u1_0 = _wrap(t - th1 + g.psib1)
         gap0 = -g.rb1 * u1_0 + w - g.rho2
     m = _round_half(gap0, g.base_pitch)
@@ -275,11 +287,11 @@ def _plate_edge_on_w(g, x1, y1, th1, x2, y2, th2, side, k, j_want):
     if side > 0:
         u1 = _wrap(th1 + j * g.pitch1 + g.dev1[j] + g.psib1 - t)
         gap = w - g.rho2 - g.rb1 * u1
-        nx, ny = math.sin(t), -math.cos(t)  # the plate's outward normal at the contact: -e'(t)
+        nx, ny = st, -ct  # the plate's outward normal at the contact: -e'(t)
     else:
         u1 = _wrap(t - th1 - j * g.pitch1 - g.dev1[j] + g.psib1)
         gap = -g.rb1 * u1 + w - g.rho2
-        nx, ny = -math.sin(t), math.cos(t)  # +e'(t)
+        nx, ny = -st, ct  # +e'(t)
     if not (g.uF1 <= u1 <= g.uc1 and _in_cone(mfx, mfy, mtx, mty, nx, ny)):
         return False, j, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     gap -= _mods(g, g.rb1 * u1, g.rb2 * g.uc2)
@@ -365,12 +377,12 @@ def mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, gap_max, out, slack, acc):
             rq2 = dx * dx + dy * dy
             if rq2 > g.rb2 * g.rb2:
                 w = math.sqrt(rq2 - g.rb2 * g.rb2)
+                ct2, st2 = _foot(dx, dy, g.rb2, w, side, rq2)
+                t = math.atan2(st2, ct2)
                 if side > 0:  # plate right flank family: normal line r_b2 e(t) + w e'(t), w > 0
-                    t = math.atan2(dy, dx) - math.atan2(w, g.rb2)
                     v2_0 = _wrap(th2 - g.psib2 - t)
                     gap0 = g.rb2 * v2_0 - w - g.rho1
                 else:  # plate left flank family: r_b2 e(t) - w e'(t)
-                    t = math.atan2(dy, dx) + math.atan2(w, g.rb2)
                     v2_0 = _wrap(t - th2 - g.psib2)
                     gap0 = -w - g.rho1 + g.rb2 * v2_0
                 m = _round_half(gap0, pb)
@@ -378,11 +390,11 @@ def mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, gap_max, out, slack, acc):
                 if side > 0:
                     u2 = _wrap(th2 + k * g.pitch2 + g.dev2[k] - g.psib2 - t)
                     gap = g.rb2 * u2 - w - g.rho1
-                    nx, ny = -math.sin(t), math.cos(t)  # W's outward normal at the contact: +e'(t)
+                    nx, ny = -st2, ct2  # W's outward normal at the contact: +e'(t)
                 else:
                     u2 = _wrap(t - th2 - k * g.pitch2 - g.dev2[k] - g.psib2)
                     gap = -w - g.rho1 + g.rb2 * u2
-                    nx, ny = math.sin(t), -math.cos(t)  # -e'(t)
+                    nx, ny = st2, -ct2  # -e'(t)
                 if g.uc2 <= u2 <= g.uF2 and _in_cone(nfx, nfy, ntx, nty, nx, ny):
                     gap -= _mods(g, g.rb1 * g.uc1, g.rb2 * u2)
                     low = min(low, gap)

@@ -153,3 +153,21 @@ def test_pitch_deviation_moves_the_flank_by_its_base_projection():
     moved = t1[(t1[:, tc.C_KIND] == 0) & (t1[:, tc.C_SIDE] == 1) & (t1[:, tc.C_J] == j), tc.C_GAP]
     expected = -f * math.cos(base.output_gear.pressure_angle_rad)
     np.testing.assert_allclose(moved, expected, rtol=1e-9)
+
+
+def test_the_normal_line_foot_without_trigonometry_is_the_angle_sum_and_difference():
+    """tooth_contact._foot gives (cos t, sin t) of t = angle(d) -+ angle(r_b, w), w = sqrt(|d|^2 - r_b^2), by the
+    angle formulas: equal to the trigonometric form to rounding (1e-14), for points all round the gear."""
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        rb = rng.uniform(0.02, 0.08)
+        rho = rb * rng.uniform(1.0001, 1.6)
+        phi = rng.uniform(-math.pi, math.pi)
+        dx, dy = rho * math.cos(phi), rho * math.sin(phi)
+        rq2 = dx * dx + dy * dy
+        w = math.sqrt(rq2 - rb * rb)
+        for side, sign in ((1, -1.0), (-1, 1.0)):
+            t = math.atan2(dy, dx) + sign * math.atan2(w, rb)
+            c, s = tc._foot(dx, dy, rb, w, side, rq2)
+            assert abs(c - math.cos(t)) < 1e-14 and abs(s - math.sin(t)) < 1e-14, (side, c, s, t)
+            assert abs(c * c + s * s - 1.0) < 1e-14
