@@ -178,13 +178,16 @@ def run(
     plan = proto.record_plan(every, slip)
     r = 1
     imports = None
-    switch = sys.getswitchinterval()
+    # the interpreter's switch interval is one per process: only the main thread shortens it (runs in the threads
+    # of a worker would restore each other's values)
+    switch = sys.getswitchinterval() if threading.current_thread() is threading.main_thread() else None
     try:
         while r < n_rec:  # in calls of RECORDS_PER_CALL records: the progress bar moves, an interrupt is seen
             end = proto.advance_records(rows, times, r, min(n_rec, r + RECORDS_PER_CALL), plan)
             if imports is None:  # after the first call: it loaded the compiled loop (numba's dispatch needs the GIL)
                 imports = prefetch_modules(RESULT_MODULES + tuple(prefetch))
-                sys.setswitchinterval(1e-4)
+                if switch is not None:
+                    sys.setswitchinterval(1e-4)
             proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
             if np.max(np.abs(rows[end - 1, defl])) > slip:
                 raise _mesh_lost(proto, rows[end - 1], times[end - 1], slip, ratio, timestep)
@@ -193,7 +196,8 @@ def run(
             r = end
         wall = _time.perf_counter() - wall0  # the stepping's (the wait for the imports below is not)
     finally:
-        sys.setswitchinterval(switch)
+        if switch is not None:
+            sys.setswitchinterval(switch)
         if imports is not None:  # joined before any import of this thread's (two threads importing one module
             imports.join()  # can deadlock), also when the run stops with an error
     if bar is not None:

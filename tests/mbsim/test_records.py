@@ -192,3 +192,22 @@ def test_run_restores_the_switch_interval_and_joins_its_prefetch(monkeypatch, de
         vp.run(design, case, case_name="short", contact_model="involute")
     assert sys.getswitchinterval() == before
     assert not any(t.name == "threering-prefetch" and t.is_alive() for t in threading.enumerate())
+
+
+def test_a_run_in_a_thread_leaves_the_switch_interval_alone(monkeypatch, design):
+    """Only the main thread's run shortens the process's switch interval: runs in a worker's threads would restore
+    each other's values."""
+    import sys
+    import threading
+
+    seen, results = [], []
+    monkeypatch.setattr(sys, "setswitchinterval", lambda value: seen.append(value))
+    case = short_case(design, duration=0.03)
+    thread = threading.Thread(target=lambda: results.append(vp.run(design, case, case_name="short",
+                                                                   contact_model="involute")))
+    thread.start()
+    thread.join()
+    assert len(results) == 1 and float(results[0]["mesh_force"].max()) > 100.0  # the run in the thread ran
+    assert seen == []
+    vp.run(design, case, case_name="short", contact_model="involute")
+    assert seen[0] == 1e-4 and len(seen) == 2
