@@ -136,7 +136,7 @@ def test_records_loop_releases_the_gil(design, contact_model):
     proto.forward()
     every = max(1, round(vp.DEFAULT_RECORD_INTERVAL_S / proto.options.timestep_s))
     plan = proto.record_plan(every, 1e-3)
-    n = 2001  # 0.08 s simulated in one call: about 0.1 s of wall
+    n = 4001  # 0.16 s simulated in one call: 0.08-0.3 s of wall (involute, planar)
     rows, times = np.zeros((n, proto.layout.width)), np.zeros(n)
     proto.advance_records(rows, times, 1, 2, plan)  # loads the compiled loop first (the dispatch needs the GIL)
     counts, inside, stop = [0], [0, 0], threading.Event()
