@@ -161,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
                     signal.signal(s, handler)
         return 128 + int(signum)
 
+
 def console() -> int:
     """The ``threering`` executable: :func:`main`, then ``gc.freeze()`` before the interpreter exits.
 

@@ -103,7 +103,7 @@ def _run(args, design, case_name, case, out, result_name, figures) -> int:
     if args.timestep is not None:
         options["timestep"] = args.timestep
     # what this command imports after the run, imported while it steps (mbsim.run.prefetch_modules)
-    prefetch = ("reducer.results", "mbsim.convergence") + (("mbsim.plots",) if figures else ())
+    prefetch = ("mbsim.convergence",) + (("mbsim.plots",) if figures else ())
     ds = vp.run(design, case, case_name=case_name, progress=not args.json, prefetch=prefetch, **options)
     from reducer.results import save_result
 

@@ -150,8 +150,8 @@ def run(
     faster; always pruned). ``n_slices`` / ``flank_points``: the tooth pieces' refinement (None: the defaults of
     :mod:`mbsim.teeth`; refinement studies only, with a contact calibrated for those pieces). ``tooth_beam_points``:
     the involute contact's tooth-compliance tables (refinement studies). ``prefetch``: modules the caller needs
-    after the run (its figures, its summary), imported with the result's own (:data:`RESULT_MODULES`) in a thread
-    while the compiled loop steps (:func:`prefetch_modules`).
+    after the run (its figures, its summary), imported with the result's own in a thread while the compiled loop
+    steps (:func:`prefetch_modules`).
     """
     proto = prototype_for_run(design, case, timestep=timestep, contact=contact, prune=prune, n_slices=n_slices,
                               integrator=integrator, check=check, contact_model=contact_model,
@@ -185,7 +185,7 @@ def run(
         while r < n_rec:  # in calls of RECORDS_PER_CALL records: the progress bar moves, an interrupt is seen
             end = proto.advance_records(rows, times, r, min(n_rec, r + RECORDS_PER_CALL), plan)
             if imports is None:  # after the first call: it loaded the compiled loop (numba's dispatch needs the GIL)
-                imports = prefetch_modules(RESULT_MODULES + tuple(prefetch))
+                imports = prefetch_modules(prefetch)
                 if switch is not None:
                     sys.setswitchinterval(1e-4)
             proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
@@ -241,28 +241,26 @@ def _mesh_lost(proto, row, t, slip, ratio, timestep) -> SolverError:
         f"the kinematic {ratio * rec['input_speed']:.4g} rad/s); reduce the timestep (now {timestep:g} s)")
 
 
-RESULT_MODULES = ("reducer.results",)
-"""The modules :func:`run` needs after stepping: imported while it steps (:func:`prefetch_modules`)."""
-
-
 def prefetch_modules(names) -> threading.Thread:
-    """Import ``names`` in a daemon thread and return it (join it before importing anything else).
+    """Import ``names`` and the result's modules in a daemon thread and return it (join it before importing
+    anything else).
 
     The compiled stepping loops release the GIL (``nogil``: they call only MuJoCo's C functions, whose Python
     callbacks take the GIL themselves, MuJoCo's python.rst), so on a second core the imports of xarray, pandas and
-    dask (0.4-0.5 s on the machine of docs/benchmarks.md) cost no wall time while the run steps. A module that
-    fails to import here is left to fail where it is imported for use, with its own error. xarray imports its
-    duck-array modules (dask) on the first array it wraps; :func:`reducer.results.warm_up` makes that happen here.
+    dask (0.4-0.5 s on the machine of docs/benchmarks.md) cost no wall time while the run steps. xarray imports its
+    duck-array modules (dask) on the first array it wraps: :func:`reducer.results.warm_up` makes that happen here.
+    A module that fails to import here is left to fail where it is imported for use, with its own error.
     """
     def work():
         for name in names:
             try:
-                module = importlib.import_module(name)
-                warm = getattr(module, "warm_up", None)
-                if callable(warm):
-                    warm()
+                importlib.import_module(name)
             except Exception:  # noqa: BLE001 - the import for use raises it, with its own error
                 log.debug("prefetch of %s failed", name, exc_info=True)
+        try:
+            importlib.import_module("reducer.results").warm_up()
+        except Exception:  # noqa: BLE001 - as above
+            log.debug("prefetch of the result's modules failed", exc_info=True)
 
     thread = threading.Thread(target=work, name="threering-prefetch", daemon=True)
     thread.start()

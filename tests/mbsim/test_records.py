@@ -164,13 +164,17 @@ def test_records_loop_releases_the_gil(design, contact_model):
 
 
 def test_prefetch_imports_in_a_thread_and_leaves_failures_to_the_import_for_use():
+    """In a fresh interpreter: the thread imports the names it is given and the result's modules, xarray's
+    duck-array module dask included (the warm-up), and passes over a name that does not import."""
+    import subprocess
     import sys
 
-    thread = vp.prefetch_modules(("reducer.results", "no_such_module_of_threering"))
-    thread.join(timeout=60)
-    assert not thread.is_alive()
-    assert "reducer.results" in sys.modules  # and its warm_up ran without error
-    assert "no_such_module_of_threering" not in sys.modules
+    code = ("import sys, mbsim.run as vp; "
+            "t = vp.prefetch_modules(('mbsim.convergence', 'no_such_module_of_threering')); t.join(60); "
+            "print(t.is_alive(), [m in sys.modules for m in ('mbsim.convergence', 'reducer.results', 'xarray', "
+            "'dask.array', 'no_such_module_of_threering')])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False [True, True, True, True, False]", out.stdout + out.stderr
 
 
 def test_run_restores_the_switch_interval_and_joins_its_prefetch(monkeypatch, design):
