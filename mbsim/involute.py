@@ -60,6 +60,8 @@ MAX_CONTACTS = 256
 SLACK_SAFETY = 2.0  # factor on the per-step travel bound of the tooth skipping (reducer.tooth_contact.mesh_contacts)
 
 
+# _nrt=False: compiled without numba's reference counting (no allocation, no array returned; the caller owns
+# every array for the call): 5x cheaper calls of these hot helpers (docs/reliability.md, docs/benchmarks.md)
 @numba.njit(cache=True, _nrt=False)
 def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com,
                     rootid, xfrc, stats, table, slack, acc, reach, dt, win):

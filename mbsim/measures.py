@@ -68,6 +68,8 @@ class RecordPlan:
     badqacc: int
 
 
+# _nrt=False: compiled without numba's reference counting (no allocation, no array returned; the caller owns
+# every array for the call): 5x cheaper calls of these hot helpers (docs/reliability.md, docs/benchmarks.md)
 @register_jitable(_nrt=False)
 def set_drive(ctrl, act, drive, t):
     """The controls of :meth:`mbsim.prototype.Prototype.set_controls` at time ``t`` (s), the same arithmetic:

@@ -40,6 +40,8 @@ def step_functions():
     return _STEP_FUNCTIONS or None
 
 
+# _nrt=False: compiled without numba's reference counting (no allocation, no array returned; the caller owns
+# every array for the call): 5x cheaper calls of these hot helpers (docs/reliability.md, docs/benchmarks.md)
 @register_jitable(_nrt=False)
 def add_pair_force(xfrc, xipos, body, other, px, py, pz, fx, fy):
     """A contact force ``(fx, fy, 0)`` at the point ``(px, py, pz)`` (world) on ``body`` and its reaction on

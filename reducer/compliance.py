@@ -160,6 +160,8 @@ def contact_compliance(youngs: float, poisson: float, width: float) -> float:
     return 4.0 * (1.0 - poisson * poisson) / (math.pi * youngs * width)
 
 
+# _nrt=False: compiled without numba's reference counting (no allocation, no array returned; the caller owns
+# every array for the call): 5x cheaper calls of these hot helpers (docs/reliability.md, docs/benchmarks.md)
 @register_jitable(_nrt=False)
 def _bracket(x, xs):
     """(lo, w): ``x`` lies at the fraction ``w`` between ``xs[lo]`` and ``xs[lo + 1]`` (clamped to the ends)."""

@@ -364,6 +364,8 @@ PAIR_MAX_CONTACTS = 256
 PAIR_SLACK_SAFETY = 2.0  # factor on the travel bound between two calls of the lumped mesh (mesh_travel)
 
 
+# _nrt=False: compiled without numba's reference counting (no allocation, no array returned; the caller owns
+# every array for the call): 5x cheaper calls of these hot helpers (docs/reliability.md, docs/benchmarks.md)
 @register_jitable(_nrt=False)
 def mesh_travel(prev, x1, y1, th1, x2, y2, th2, reach):
     """A bound (m) on how far any point of the plate's gear within ``reach`` of W's centre moved relative to W since

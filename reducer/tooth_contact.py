@@ -149,6 +149,8 @@ def pair_geometry(design) -> PairGeometry:
 # ---------------------------------------------------------------------------------------------------------------
 
 
+# _nrt=False: compiled without numba's reference counting (no allocation, no array returned; the caller owns
+# every array for the call): 5x cheaper calls of these hot helpers (docs/reliability.md, docs/benchmarks.md)
 @register_jitable(_nrt=False)
 def _wrap(a):
     """Angle in (-pi, pi]."""
