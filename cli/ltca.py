@@ -1,4 +1,5 @@
-"""``threering ltca``: loaded tooth contact analysis of the internal pair (reducer.ltca), figures and JSON."""
+"""``threering ltca``: loaded tooth contact analysis of the internal pair (reducer.ltca), figures and JSON; with
+``--compliance fe`` the FE-LTCA (fe.ltca, the reference) beside it."""
 
 from __future__ import annotations
 
@@ -38,10 +39,31 @@ def register(subparsers) -> None:
     add_design_option(p)
     p.add_argument("--torque", type=_torques, default=None, metavar="T[,T...]",
                    help="output torque(s) in N m (default: the design's vp360 load, else its first case's)")
-    p.add_argument("--positions", type=int, default=64, help="mesh positions per cycle (default 64, >= 8)")
-    add_out_option(p, holds="write ltca.json and figures (load share, loaded TE, stiffness against load) in DIR")
-    add_json_option(p, what="the summary (one object per torque)")
+    p.add_argument("--positions", type=int, default=None,
+                   help="mesh positions per cycle (default 64, 8..4096; with --compliance fe 16, 4..1024)")
+    p.add_argument("--compliance", choices=COMPLIANCE_CHOICES, default="potential_energy",
+                   help="potential_energy (default): the analytic LTCA with the potential-energy tooth-pair model; "
+                   "fe: the finite-element contact analysis of the pair (fe/, the reference: docs/fe-validation.md) "
+                   "beside the analytic LTCA and the analytic LTCA with the FE-informed pair law "
+                   "(compliance_model 'fe'); default torques then 275,550,1100,1650; needs the optional extra [fe] "
+                   "(scikit-fem, gmsh); its tables take 5-60 s per design the first time, then come from the cache")
+    fe = p.add_argument_group("with --compliance fe")
+    fe.add_argument("--plane", choices=("stress", "strain"), default="stress",
+                    help="the FE's 2-D model (default stress: the faces are free; docs/fe-validation.md)")
+    fe.add_argument("--flank-size", type=float, default=None, metavar="M",
+                    help="FE element size at tooth 0's flanks and tips in m (default 0.00016, converged within 0.1%%; "
+                    "2e-6..1e-3)")
+    fe.add_argument("--no-pair-law", action="store_true",
+                    help="leave out the analytic LTCA with the FE-informed pair law (its tables: 5-40 s the first "
+                    "time)")
+    add_out_option(p, holds="write ltca.json and figures (load share, loaded TE, stiffness against load) in DIR; with "
+                   "--compliance fe: fe_ltca.json and fe_load_share.png, fe_loaded_te.png, fe_stiffness_vs_load.png")
+    add_json_option(p, what="the summary (one object per torque; with --compliance fe the comparison report)")
     p.set_defaults(func=run)
+
+
+COMPLIANCE_CHOICES = ("potential_energy", "fe")
+FE_FILES = ("fe_ltca.json", "fe_load_share.png", "fe_loaded_te.png", "fe_stiffness_vs_load.png")
 
 
 def summarise(design, torques, *, n_positions: int = 64) -> dict:
@@ -180,10 +202,92 @@ def _figures(design, torques, out, n_positions: int) -> None:
     save(fig, "stiffness_vs_load.png")
 
 
+def _check_fe_extra() -> None:
+    """The optional extra [fe] installed, else a one-line error saying how to get it."""
+    import importlib.util
+
+    missing = [m for m in ("skfem", "gmsh") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise LTCAOptionError(f"--compliance fe: needs the optional extra [fe] ({', '.join(missing)} not installed); "
+                              "install it with pip install 'threering[fe]'")
+
+
+def run_fe(args: argparse.Namespace) -> int:
+    """``--compliance fe``: :func:`fe.ltca.compare_report` (the FE-LTCA beside the analytic LTCA with both compliance
+    models), its table or JSON, and with ``--out`` the report and its figures; tqdm bars on a terminal."""
+    import sys
+
+    from reducer.design import load_design
+    from reducer.io import OutputDir
+
+    positions = 16 if args.positions is None else args.positions
+    if isinstance(positions, bool) or not 4 <= positions <= 1024:
+        raise LTCAOptionError(f"--positions: {positions} is not allowed with --compliance fe; must be an integer in "
+                              "4..1024")
+    if args.flank_size is not None and not (math.isfinite(args.flank_size) and 2e-6 <= args.flank_size <= 1e-3):
+        raise LTCAOptionError(f"--flank-size: {args.flank_size!r} m is not allowed; must lie in [2e-6, 1e-3] m")
+    _check_fe_extra()
+    out = OutputDir(args.out, command="ltca") if args.out is not None else None
+    if out is not None:
+        for name in FE_FILES:
+            out.path(name)  # a foreign file of an output's name is refused now, not after the analysis
+    from tqdm import tqdm
+
+    from fe import plots
+    from fe.body import BodyOptions
+    from fe.ltca import COMPARISON_TORQUES_NM, compare_report, compare_table, fe_model
+    from fe.mesh import MeshOptions
+
+    mesh = MeshOptions() if args.flank_size is None else MeshOptions(flank_size_m=args.flank_size)
+    opts = BodyOptions(mesh=mesh, plane=args.plane)
+    design = load_design(args.design)
+    torques = args.torque or list(COMPARISON_TORQUES_NM)
+    # disable=None: the bars draw on a terminal only; redirected stderr (a log, CI) gets nothing from them
+    with tqdm(desc=f"FE tables {design.name}", unit="solve", file=sys.stderr, disable=None, leave=False) as tables, \
+            tqdm(total=positions, desc=f"FE-LTCA {design.name}", unit="position", file=sys.stderr,
+                 disable=None) as bar:
+        law = None
+        t0 = time.perf_counter()
+        if not args.no_pair_law:
+            from fe import pairlaw
+
+            law = pairlaw.pair_law(fe_model(design, options=opts, progress=tables.update), progress=tables.update)
+        t_law = time.perf_counter() - t0
+        report = compare_report(design, torques, n_positions=positions, options=opts, progress=bar.update,
+                                table_progress=tables.update, fe_law=law)
+    # the bodies' tables were built (or read) for the pair law first: their time is in this one
+    report["wall_time_s"]["fe_tables_and_pair_law"] = t_law
+    if out is not None:
+        import matplotlib.pyplot as plt  # fe.plots chose the Agg backend
+
+        with out:
+            out.write_text("fe_ltca.json", json.dumps(report, indent=1) + "\n")
+            for name, fn in plots.FIGURES.items():
+                fig = fn(report)
+                out.save(name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
+                plt.close(fig)
+    if args.json:
+        print_json({k: v for k, v in report.items() if k != "cycle"})
+        return 0
+    print(compare_table(report))
+    if args.out is not None:
+        print(f"written: {Path(args.out) / 'fe_ltca.json'} and figures")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from reducer.design import load_design
     from reducer.io import OutputDir
 
+    if args.compliance == "fe":
+        return run_fe(args)
+    for flag, given in (("--plane", args.plane != "stress"), ("--flank-size", args.flank_size is not None),
+                        ("--no-pair-law", args.no_pair_law)):
+        if given:
+            raise LTCAOptionError(f"{flag}: only with --compliance fe (the FE-LTCA's option); the analytic LTCA has "
+                                  "no FE mesh")
+    if args.positions is None:
+        args.positions = 64
     if args.positions < 8 or args.positions > 4096:
         raise LTCAOptionError(f"--positions: {args.positions} is not allowed; must be an integer in 8..4096")
     out = OutputDir(args.out, command="ltca") if args.out is not None else None  # checked before the analysis

@@ -1,5 +1,5 @@
-"""``python -m fe``: the FE-LTCA beside the analytic LTCA (the table or JSON ``threering ltca --compliance fe`` will
-print), and the validation table of docs/fe-validation.md.
+"""``python -m fe``: the FE-LTCA beside the analytic LTCA (the table or JSON that ``threering ltca --compliance fe``
+prints too), and the validation table of docs/fe-validation.md.
 
     python -m fe ltca [--design PATH] [--torque T[,T...]] [--positions N] [--plane stress|strain]
                       [--flank-size M] [--out DIR] [--json] [--no-pair-law]
@@ -77,7 +77,7 @@ def _ltca(args) -> int:
     from tqdm import tqdm
 
     from fe.body import BodyOptions
-    from fe.ltca import COMPARISON_TORQUES_NM, compare_report
+    from fe.ltca import COMPARISON_TORQUES_NM, compare_report, compare_table
     from fe.mesh import MeshOptions
     from reducer.design import load_design
 
@@ -115,42 +115,8 @@ def _ltca(args) -> int:
     if args.json:
         print(json.dumps({k: v for k, v in report.items() if k != "cycle"}, indent=1))
         return 0
-    print(table(report))
+    print(compare_table(report))
     return 0
-
-
-def table(report: dict) -> str:
-    """The text table of :func:`fe.ltca.compare_report` (FE beside analytic, one line each per torque)."""
-    lines = [f"FE-LTCA of {report['design']} beside the analytic LTCA: {report['positions']} positions per mesh "
-             f"cycle, torque shared by {report['plates']} plates; FE {report['fe_options']['plane']}, flank elements "
-             f"{report['fe_options']['flank_size_m'] * 1e6:g} um (tables {report['wall_time_s']['fe_tables']:.1f} s, "
-             f"FE-LTCA {report['wall_time_s']['fe_ltca']:.1f} s)",
-             f"{'torque':>7} {'model':>8} {'pairs':>5} {'share':>6} {'TE mean':>8} {'TE pp':>6} "
-             f"{'lines 1/2/3':>17} {'k secant':>10} {'k tangent':>10}"]
-    for r in report["torques"]:
-        for which in ("fe", "analytic", "analytic_fe"):
-            if which not in r:
-                continue
-            x = r[which]
-            li = "/".join(f"{v:.3f}" for v in x["te_mesh_order_lines_um"])
-            pairs = f"{x['pairs_in_contact_min']:>2}-{x['pairs_in_contact_max']:<2}"
-            lines.append(f"{r['torque_Nm']:>7.0f} {which.replace('analytic_fe', 'an+FElaw'):>8} {pairs} "
-                         f"{x['load_share_max']:>6.3f} {x['loaded_te_mean_um']:>8.3f} {x['loaded_te_pp_um']:>6.3f} "
-                         f"{li:>17} {x['mesh_stiffness_secant_N_per_m']:>10.3e} "
-                         f"{x['mesh_stiffness_tangent_N_per_m']:>10.3e}")
-        d = r["fe_minus_analytic_relative"]
-        lines.append(f"{'':>7} {'FE/an-1':>8} {'':>5} {'':>6} {d['loaded_te_mean_um']:>+8.1%} {'':>6} "
-                     f"{d['te_mesh_band_um']:>+17.1%} {d['mesh_stiffness_secant_N_per_m']:>+10.1%} "
-                     f"{d['mesh_stiffness_tangent_N_per_m']:>+10.1%}")
-        if "analytic_fe_minus_fe_relative" in r:
-            d = r["analytic_fe_minus_fe_relative"]
-            lines.append(f"{'':>7} {'law/FE-1':>8} {'':>5} {'':>6} {d['loaded_te_mean_um']:>+8.1%} {'':>6} "
-                         f"{d['te_mesh_band_um']:>+17.1%} {d['mesh_stiffness_secant_N_per_m']:>+10.1%} "
-                         f"{d['mesh_stiffness_tangent_N_per_m']:>+10.1%}")
-    lines.append("(N m, -, largest share of a pair, um, um, um, N/m, N/m; TE along the line of action; an+FElaw: the "
-                 "analytic LTCA with the FE pair law, compliance_model = 'fe'; the 'lines' column of the relative rows "
-                 "is the TE mesh band, the root sum square of the three lines)")
-    return "\n".join(lines)
 
 
 def _validate(args) -> int:

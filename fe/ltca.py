@@ -381,6 +381,16 @@ def _summary(te, te0, kt, pairs, torque_plate, rb1) -> dict:
     }
 
 
+def pair_share_peaks(shares) -> dict:
+    """``{pair label: its largest share over the cycle}`` of one model at one torque (``shares``: one dict of
+    label -> share of the plate's torque per position), labels as strings in ascending order (JSON keys)."""
+    peaks = {}
+    for s in shares:
+        for k, v in s.items():
+            peaks[int(k)] = max(peaks.get(int(k), 0.0), float(v))
+    return {str(k): peaks[k] for k in sorted(peaks)}
+
+
 def compare_report(design, torques=COMPARISON_TORQUES_NM, *, n_positions: int = 16,
                    options: BodyOptions | None = None, progress=None, table_progress=None,
                    fe_law=None) -> dict:
@@ -415,7 +425,7 @@ def compare_report(design, torques=COMPARISON_TORQUES_NM, *, n_positions: int = 
         an_fe = altca.mesh_cycle(a, per_plate, n_positions=n_positions, compliance_model="fe", fe_law=law)
         t_an_fe = time.perf_counter() - t1
     rows = []
-    share_fe, share_an = [], []
+    share_fe, share_an, share_afe = [], [], []
     for b, t in enumerate(torques):
         s_fe = [{int(_pair_label(a, j)): v for (j, _k), v in fe_cyc.share[p][b].items()}
                 for p in range(n_positions)]
@@ -427,6 +437,8 @@ def compare_report(design, torques=COMPARISON_TORQUES_NM, *, n_positions: int = 
         an_row = _summary(an.te[:, b], an.te0, an.k_tangent[:, b], an.pairs[:, b], per_plate[b], a.rb1)
         fe_row["load_share_max"] = float(max(max(s.values()) for s in s_fe))
         an_row["load_share_max"] = float(max(max(s.values()) for s in s_an))
+        fe_row["load_share_per_pair"] = pair_share_peaks(s_fe)
+        an_row["load_share_per_pair"] = pair_share_peaks(s_an)
         diff = {k: (fe_row[k] - an_row[k]) / an_row[k] for k in ("loaded_te_mean_um", "mesh_stiffness_secant_N_per_m",
                                                                  "mesh_stiffness_tangent_N_per_m",
                                                                  "te_mesh_band_um")}
@@ -436,8 +448,10 @@ def compare_report(design, torques=COMPARISON_TORQUES_NM, *, n_positions: int = 
                "fe_minus_analytic_relative": diff}
         if an_fe is not None:
             afe = _summary(an_fe.te[:, b], an_fe.te0, an_fe.k_tangent[:, b], an_fe.pairs[:, b], per_plate[b], a.rb1)
-            afe["load_share_max"] = float(max(max(_analytic_shares(a, float(th), per_plate[b], law).values())
-                                              for th in an.theta_c))
+            s_afe = [_analytic_shares(a, float(th), per_plate[b], law) for th in an.theta_c]
+            share_afe.append(s_afe)
+            afe["load_share_max"] = float(max(max(s.values()) for s in s_afe))
+            afe["load_share_per_pair"] = pair_share_peaks(s_afe)
             row["analytic_fe"] = afe
             row["analytic_fe_minus_fe_relative"] = {
                 k: (afe[k] - fe_row[k]) / fe_row[k] for k in ("loaded_te_mean_um", "mesh_stiffness_secant_N_per_m",
@@ -458,10 +472,55 @@ def compare_report(design, torques=COMPARISON_TORQUES_NM, *, n_positions: int = 
                   "fe_pairs": fe_cyc.pairs.tolist(), "analytic_pairs": an.pairs.tolist(),
                   **({} if an_fe is None else {"analytic_fe_te_m": an_fe.te.tolist(),
                                                "analytic_fe_k_tangent_N_per_m": an_fe.k_tangent.tolist(),
-                                               "analytic_fe_pairs": an_fe.pairs.tolist()}),
+                                               "analytic_fe_pairs": an_fe.pairs.tolist(),
+                                               "analytic_fe_share": [[{str(k): v for k, v in s.items()} for s in per]
+                                                                     for per in share_afe]}),
                   "fe_share": [[{str(k): v for k, v in s.items()} for s in per] for per in share_fe],
                   "analytic_share": [[{str(k): v for k, v in s.items()} for s in per] for per in share_an]},
     }
+
+
+def compare_table(report: dict) -> str:
+    """The text table of :func:`compare_report` (FE beside analytic, one line each per torque and model, then each
+    pair's largest load share over the cycle)."""
+    lines = [f"FE-LTCA of {report['design']} beside the analytic LTCA: {report['positions']} positions per mesh "
+             f"cycle, torque shared by {report['plates']} plates; FE {report['fe_options']['plane']}, flank elements "
+             f"{report['fe_options']['flank_size_m'] * 1e6:g} um (tables {report['wall_time_s']['fe_tables']:.1f} s, "
+             f"FE-LTCA {report['wall_time_s']['fe_ltca']:.1f} s)",
+             f"{'torque':>7} {'model':>8} {'pairs':>5} {'share':>6} {'TE mean':>8} {'TE pp':>6} "
+             f"{'lines 1/2/3':>17} {'k secant':>10} {'k tangent':>10}"]
+    for r in report["torques"]:
+        for which in ("fe", "analytic", "analytic_fe"):
+            if which not in r:
+                continue
+            x = r[which]
+            li = "/".join(f"{v:.3f}" for v in x["te_mesh_order_lines_um"])
+            pairs = f"{x['pairs_in_contact_min']:>2}-{x['pairs_in_contact_max']:<2}"
+            lines.append(f"{r['torque_Nm']:>7.0f} {which.replace('analytic_fe', 'an+FElaw'):>8} {pairs} "
+                         f"{x['load_share_max']:>6.3f} {x['loaded_te_mean_um']:>8.3f} {x['loaded_te_pp_um']:>6.3f} "
+                         f"{li:>17} {x['mesh_stiffness_secant_N_per_m']:>10.3e} "
+                         f"{x['mesh_stiffness_tangent_N_per_m']:>10.3e}")
+        d = r["fe_minus_analytic_relative"]
+        lines.append(f"{'':>7} {'FE/an-1':>8} {'':>5} {'':>6} {d['loaded_te_mean_um']:>+8.1%} {'':>6} "
+                     f"{d['te_mesh_band_um']:>+17.1%} {d['mesh_stiffness_secant_N_per_m']:>+10.1%} "
+                     f"{d['mesh_stiffness_tangent_N_per_m']:>+10.1%}")
+        if "analytic_fe_minus_fe_relative" in r:
+            d = r["analytic_fe_minus_fe_relative"]
+            lines.append(f"{'':>7} {'law/FE-1':>8} {'':>5} {'':>6} {d['loaded_te_mean_um']:>+8.1%} {'':>6} "
+                         f"{d['te_mesh_band_um']:>+17.1%} {d['mesh_stiffness_secant_N_per_m']:>+10.1%} "
+                         f"{d['mesh_stiffness_tangent_N_per_m']:>+10.1%}")
+    lines.append("(N m, -, largest share of a pair, um, um, um, N/m, N/m; TE along the line of action; an+FElaw: the "
+                 "analytic LTCA with the FE pair law, compliance_model = 'fe'; the 'lines' column of the relative rows "
+                 "is the TE mesh band, the root sum square of the three lines)")
+    lines.append("load share per pair, its largest over the cycle (pair: W tooth from the one facing the pitch point "
+                 "at crank angle 0)")
+    for r in report["torques"]:
+        for which in ("fe", "analytic", "analytic_fe"):
+            if which not in r or "load_share_per_pair" not in r[which]:
+                continue
+            shares = "  ".join(f"{int(k):+d}: {v:.3f}" for k, v in r[which]["load_share_per_pair"].items())
+            lines.append(f"{r['torque_Nm']:>7.0f} {which.replace('analytic_fe', 'an+FElaw'):>8}  {shares}")
+    return "\n".join(lines)
 
 
 SENSITIVITY_FACTORS = (0.8, 1.2)
