@@ -24,13 +24,15 @@ def load_share(report: dict, torque_index: int | None = None):
         torque_index = int(np.argmin([abs(r["torque_Nm"] - 1100.0) for r in rows]))
     t = rows[torque_index]["torque_Nm"]
     ph = np.degrees(report["cycle"]["phase_rad"])
-    fig, ax = plt.subplots(figsize=(8.5, 4.5))
-    labels = sorted({int(k) for which in ("fe_share", "analytic_share")
-                     for s in report["cycle"][which][torque_index] for k in s})
+    fig, ax = plt.subplots(figsize=(8.5, 6.2))
+    models = [("fe_share", "-o", "FE"), ("analytic_share", "--s", "analytic")]
+    if "analytic_fe_share" in report["cycle"]:
+        models.append(("analytic_fe_share", ":x", "FE pair law"))
+    labels = sorted({int(k) for which, _s, _n in models for s in report["cycle"][which][torque_index] for k in s})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for n, lab in enumerate(labels):
         col = colours[n % len(colours)]
-        for which, style, name in (("fe_share", "-o", "FE"), ("analytic_share", "--s", "analytic")):
+        for which, style, name in models:
             y = np.array([s.get(str(lab), np.nan) for s in report["cycle"][which][torque_index]])
             ax.plot(ph, y, style, color=col, ms=3, lw=1.2 if name == "FE" else 1.0,
                     label=f"pair {lab:+d}, {name}")
@@ -38,10 +40,11 @@ def load_share(report: dict, torque_index: int | None = None):
     ax.set_ylabel("share of the plate's torque")
     ax.set_title(f"{report['design']}: load share per tooth pair, {t:g} N m "
                  f"({rows[torque_index]['torque_per_plate_Nm']:.1f} N m per plate)\n"
-                 "FE-LTCA solid, analytic LTCA dashed",
-                 fontsize=10)
+                 "FE-LTCA solid, analytic LTCA dashed"
+                 + (", analytic LTCA with the FE pair law dotted" if len(models) > 2 else ""), fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=3)
+    # below the axes: the curves span the whole height
+    ax.legend(fontsize=7, ncol=len(models), loc="upper center", bbox_to_anchor=(0.5, -0.13))
     fig.tight_layout()
     return fig
 
