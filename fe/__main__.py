@@ -5,6 +5,7 @@ prints too), and the validation table of docs/fe-validation.md.
                       [--flank-size M] [--out DIR] [--json] [--no-pair-law]
     python -m fe validate [--json]
     python -m fe sensitivity [--design PATH] [--positions N] [--json]
+    python -m fe pairlaw [--design PATH] [--write | --check]
 """
 
 from __future__ import annotations
@@ -50,7 +51,46 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--design", type=Path, default=None, help="design file (default: the paper's design)")
     se.add_argument("--positions", type=int, default=4, help="mesh positions per cycle (default 4, 4..1024)")
     se.add_argument("--json", action="store_true")
+    pl = sub.add_parser("pairlaw", help="the FE pair law's committed tables (models/fe_tables): compare or write")
+    pl.add_argument("--design", type=Path, action="append", default=None,
+                    help="design file (repeatable; default: both shipped designs)")
+    act = pl.add_mutually_exclusive_group()
+    act.add_argument("--write", action="store_true",
+                     help="write the tables into models/fe_tables of this checkout (maintainers; commit them)")
+    act.add_argument("--check", action="store_true",
+                     help="exit 1 unless the committed tables are the FE's of today (within 1e-9)")
     return p
+
+
+PACKAGED_TOLERANCE = 1e-9
+
+
+def _pairlaw(args) -> int:
+    from tqdm import tqdm
+
+    from fe import pairlaw
+    from reducer import fe_law_tables as ft
+    from reducer.design import load_design, shipped_designs
+
+    paths = args.design or shipped_designs()
+    bad = 0
+    for path in paths:
+        design = load_design(path)
+        key = ft.key_of(design, pairlaw.law_options())
+        with tqdm(desc=f"FE tables {design.name}", unit="solve", file=sys.stderr, disable=None, leave=False) as bar:
+            if args.write:
+                print(f"{design.name}: written {pairlaw.write_packaged(design, progress=bar.update)}")
+                continue
+            if not ft.table_path(key).is_file():
+                print(f"{design.name}: no committed table (key {key})")
+                bad += 1
+                continue
+            diff = pairlaw.packaged_difference(design, progress=bar.update)
+        ok = diff <= PACKAGED_TOLERANCE
+        bad += not ok
+        print(f"{design.name}: committed table {key}: largest difference from today's FE {diff:.3g} "
+              f"({'ok' if ok else 'STALE: rerun with --write and commit'})")
+    return 1 if (args.check and bad) else 0
 
 
 def _sensitivity(args) -> int:
@@ -135,7 +175,8 @@ def _validate(args) -> int:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"ltca": _ltca, "validate": _validate, "sensitivity": _sensitivity}[args.command](args)
+        return {"ltca": _ltca, "validate": _validate, "sensitivity": _sensitivity,
+                "pairlaw": _pairlaw}[args.command](args)
     except ThreeRingError as exc:
         print(f"python -m fe: {exc}", file=sys.stderr)
         return 2

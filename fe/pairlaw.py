@@ -283,3 +283,76 @@ def _load(path: Path, digest: str) -> dict:
     if meta.get("format") != FORMAT or meta.get("digest") != digest:
         raise CorruptFileError(f"FE pair-law cache {str(path)!r} is not the tables it is named for")
     return data
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The committed tables (package data reducer.fe_tables, read by reducer.fe_law_tables without the FE)
+# ---------------------------------------------------------------------------------------------------------------
+
+def law_options(options=None, *, n_phase: int = PAIR_LAW_PHASES, loads=PAIR_LAW_LOADS_N,
+                window=PAIR_LAW_WINDOW) -> dict:
+    """The plain-JSON FE options that make a pair law (the key of :func:`reducer.digest.fe_pair_law_key` with the
+    design): the bodies' 2-D model and mesh (``options``, a :class:`fe.body.BodyOptions`; default the FE's), the
+    law's samples, the FE and the law's code versions."""
+    from dataclasses import asdict
+
+    from fe.body import FE_CODE_VERSION, N_CROSS, BodyOptions
+
+    options = BodyOptions() if options is None else options
+    return {"plane": options.plane, "mesh": asdict(options.mesh), "n_cross": N_CROSS, "fe_code": FE_CODE_VERSION,
+            "pair_law_code": PAIR_LAW_VERSION, "n_phase": int(n_phase), "loads_N": [float(v) for v in loads],
+            "window": [int(v) for v in window], "coupling_load_N": COUPLING_LOAD_N}
+
+
+def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
+    """Compute (or read from the FE cache) ``design``'s pair law with the FE's default options and write it into the
+    committed tables (``models/fe_tables`` of a source checkout, or ``root``): its ``pairlaw-<key>.npz`` and its
+    entry in ``index.json``, both atomically; nothing else there is touched. Returns the table's path."""
+    import gmsh
+    import skfem
+
+    from reducer import fe_law_tables as ft
+    from reducer.io import atomic_path
+    from reducer.resources import writable_data_dir
+
+    root = writable_data_dir(ft.PACKAGE, "python -m fe pairlaw --write") if root is None else Path(root)
+    opts = law_options()
+    model = fl.fe_model(design, progress=progress)
+    law = pair_law(model, progress=progress)
+    key = ft.key_of(design, opts)
+    path = ft.table_path(key, root)
+    arrays = {k: np.asarray(v) for k, v in law._asdict().items()}
+    arrays["meta"] = np.frombuffer(json.dumps({"format": ft.TABLE_FORMAT, "key": key}).encode(), dtype=np.uint8)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    index = ft.read_index(root)
+    if index.get("options") not in (None, opts):  # tables of other options stay listed under their own options
+        index.setdefault("earlier_options", []).append(index["options"])
+    index["options"] = opts
+    from reducer.digest import design_hash
+
+    index["tables"][key] = {"design": design.name, "design_sha256": design_hash(design), "skfem": skfem.__version__,
+                            "gmsh": gmsh.__version__,
+                            "fe_tables_digest": {"output_gear": model.w.digest, "plate_gear": model.plate.digest}}
+    with atomic_path(root / "index.json") as tmp:
+        Path(tmp).write_text(json.dumps(index, indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def packaged_difference(design, progress=None) -> float:
+    """Largest difference between ``design``'s committed tables and the pair law the FE gives now (relative to each
+    array's largest magnitude): 0 when the committed tables are today's FE."""
+    from reducer import fe_law_tables as ft
+
+    committed = ft.packaged_fe_pair_law(design, law_options())
+    now = pair_law(fl.fe_model(design, progress=progress), progress=progress)
+    worst = 0.0
+    for name in ("loads", "approach", "coupling"):
+        a, b = np.asarray(getattr(committed, name)), np.asarray(getattr(now, name))
+        if a.shape != b.shape:
+            return math.inf
+        worst = max(worst, float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)))
+    for name in ("q0", "dq", "m0", "n_phase"):
+        if getattr(committed, name) != getattr(now, name):
+            return math.inf
+    return worst

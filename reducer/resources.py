@@ -2,14 +2,15 @@
 
 Packaged data (read-only at run time) ships inside the packages that use it, as data packages mapped from the
 repository's folders by ``setup.py``: ``reducer.designs`` <- ``models/designs/`` (the design files),
+``reducer.fe_tables`` <- ``models/fe_tables/`` (the FE pair law's tables, :mod:`reducer.fe_law_tables`),
 ``mbsim.mjcf`` <- ``models/mjcf/`` (the generated models and their contact calibrations), ``comparison.golden`` <-
 ``tests/golden/`` (the regression statistics). :func:`data_dir` finds them with :mod:`importlib.resources`, the same
 way in a wheel and in an editable install (where they are the repository's folders).
 
 Writable state never goes into an installed package: caches (numba's compiled functions, FE tables) go to
 :func:`user_cache_dir` (``platformdirs``; ``THREERING_CACHE_DIR`` overrides it). Only the maintainers' commands
-that regenerate committed data (``python -m mbsim.calibrate``, ``threering regress --update``) write data
-folders, and only those of a source checkout (:func:`writable_data_dir`).
+that regenerate committed data (``python -m mbsim.calibrate``, ``threering regress --update``, ``python -m fe
+pairlaw --write``) write data folders, and only those of a source checkout (:func:`writable_data_dir`).
 """
 
 from __future__ import annotations

@@ -87,3 +87,23 @@ def test_fe_ltca_mesh_convergence(fe_model_of):
         a, b = fl.solve_position(coarse, th, T), fl.solve_position(fine, th, T)
         assert b.te == pytest.approx(a.te, rel=0.02)
         assert b.k_tangent == pytest.approx(a.k_tangent, rel=0.02)
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_committed_tables_are_todays_fe(fe_model_of, name):
+    """models/fe_tables (what the solvers read without the FE) holds the pair law the FE computes now, with the
+    FE's default options: identical (1e-9) with the scikit-fem and gmsh versions that wrote it, within the FE's
+    mesh convergence (0.1%, docs/fe-validation.md) with others (another mesher version meshes differently)."""
+    import gmsh
+    import skfem
+
+    from reducer import fe_law_tables as ft
+
+    design = load_design(next(p for p in shipped_designs() if p.name == name))
+    index = ft.read_index()
+    assert index["options"] == pairlaw.law_options()
+    entry = index["tables"][ft.key_of(design)]
+    assert entry["design"] == design.name
+    same = (entry["skfem"], entry["gmsh"]) == (skfem.__version__, gmsh.__version__)
+    fe_model_of(name)  # the bodies into the session's cache
+    assert pairlaw.packaged_difference(design) <= (1e-9 if same else 1e-3)

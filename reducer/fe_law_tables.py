@@ -1,0 +1,99 @@
+"""The FE-informed tooth-pair law's tables (``compliance_model = "fe"``) committed as package data, so that a clean
+clone or a wheel without the optional extra ``[fe]`` (scikit-fem, gmsh) evaluates the law without the FE.
+
+Package data ``reducer.fe_tables`` <- ``models/fe_tables/`` (setup.py; :func:`reducer.resources.data_dir`):
+
+* ``index.json``: ``{"format", "options": the FE options the tables are made with, "tables": {key: {"design",
+  "design_sha256", "skfem", "gmsh", "fe_tables_digest"}}}``, written by the maintainers' ``python -m fe pairlaw
+  --write`` (``fe.pairlaw.write_packaged``) from the FE's defaults;
+* ``pairlaw-<key>.npz``: the arrays of :class:`reducer.compliance.FEPairLaw` and a ``meta`` entry naming the key.
+
+``key`` = :func:`reducer.digest.fe_pair_law_key` of the design and those options: a design whose numbers differ
+in any digit (another bore, another module, a pitch deviation) has no table here and is told how to compute one.
+The file name is built from the key (32 hex digits), never read from a file.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from reducer.compliance import FEPairLaw, fe_pair_law
+from reducer.digest import fe_pair_law_key
+from reducer.errors import CorruptFileError, DesignError
+from reducer.resources import data_dir
+
+PACKAGE = "reducer.fe_tables"
+FORMAT = "threering-fe-tables-1"
+TABLE_FORMAT = "threering-fe-pairlaw-packaged-1"
+_KEY = re.compile(r"[0-9a-f]{32}")
+
+
+def folder() -> Path:
+    """The package data folder of the committed tables."""
+    return data_dir(PACKAGE)
+
+
+def read_index(root: Path | None = None) -> dict:
+    """``index.json`` of the committed tables (an empty index when there is none yet)."""
+    path = (folder() if root is None else root) / "index.json"
+    if not path.is_file():
+        return {"format": FORMAT, "options": None, "tables": {}}
+    try:
+        index = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise CorruptFileError(f"{str(path)!r} is unreadable ({type(exc).__name__})") from None
+    if not isinstance(index, dict) or index.get("format") != FORMAT or not isinstance(index.get("tables"), dict):
+        raise CorruptFileError(f"{str(path)!r} is not an index of FE pair-law tables (format {FORMAT})")
+    return index
+
+
+def table_path(key: str, root: Path | None = None) -> Path:
+    if not isinstance(key, str) or not _KEY.fullmatch(key):
+        raise DesignError(f"FE pair-law key {key!r} is not allowed; must be 32 hex digits")
+    return (folder() if root is None else root) / f"pairlaw-{key}.npz"
+
+
+def key_of(design, options: dict | None = None, root: Path | None = None) -> str:
+    """The key of ``design``'s tables with ``options`` (default: the index's, the FE's defaults)."""
+    if options is None:
+        options = read_index(root)["options"]
+        if options is None:
+            raise DesignError("no FE pair-law tables are committed (models/fe_tables/index.json missing): run "
+                              "'python -m fe pairlaw --write' in a checkout with the extra [fe]")
+    return fe_pair_law_key(design, options)
+
+
+def has_packaged(design, options: dict | None = None, root: Path | None = None) -> bool:
+    try:
+        return table_path(key_of(design, options, root), root).is_file()
+    except DesignError:
+        return False
+
+
+def load_arrays(path: Path, key: str) -> dict:
+    """The arrays of a committed table, checked to be the table its name says (CorruptFileError otherwise)."""
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            meta = json.loads(bytes(f["meta"]).decode())
+            data = {k: f[k] for k in f.files if k != "meta"}
+    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
+        raise CorruptFileError(f"FE pair-law table {str(path)!r} is unreadable ({type(exc).__name__})") from None
+    if meta.get("format") != TABLE_FORMAT or meta.get("key") != key:
+        raise CorruptFileError(f"FE pair-law table {str(path)!r} is not the table its name says")
+    return data
+
+
+def packaged_fe_pair_law(design, options: dict | None = None, root: Path | None = None) -> FEPairLaw:
+    """The committed :class:`reducer.compliance.FEPairLaw` of ``design`` (FE options: the index's unless given);
+    DesignError naming the design and the key, with the command that computes it, when none is committed."""
+    key = key_of(design, options, root)
+    path = table_path(key, root)
+    if not path.is_file():
+        raise DesignError(f"design {design.name!r}: no committed FE pair-law table for its numbers and the FE options "
+                          f"(key {key}); compute it with 'python -m fe pairlaw --design PATH' (the extra [fe]; "
+                          "cached), or '--write' in a checkout to commit it")
+    return fe_pair_law(load_arrays(path, key))
