@@ -328,7 +328,16 @@ def _fe_rows_at(g, n, out, th1, x2, y2):
     q = np.empty(n)
     p = np.empty(n)
     ok = np.ones(n, dtype=np.bool_)
+    _fe_rows_into(g, n, out, th1, x2, y2, q, p, ok)
+    return q, p, ok
+
+
+@register_jitable(_nrt=False)
+def _fe_rows_into(g, n, out, th1, x2, y2, q, p, ok):
+    """:func:`_fe_rows_at` into the caller's ``q``, ``p``, ``ok`` (at least ``n`` long; no allocation)."""
     psi = math.atan2(-y2, -x2)  # pair_position's direction, once for every contact
+    for c in range(n):
+        ok[c] = True
     for c in range(n):
         j = int(out[c, C_J])
         a = th1 + j * g.pitch1 + g.dev1[j] - psi
@@ -339,7 +348,6 @@ def _fe_rows_at(g, n, out, th1, x2, y2):
             if d != c and out[d, C_J] == out[c, C_J] and out[d, C_SIDE] == out[c, C_SIDE] and (
                     out[d, C_GAP] < out[c, C_GAP] or (out[d, C_GAP] == out[c, C_GAP] and d < c)):
                 ok[c] = False
-    return q, p, ok
 
 
 @register_jitable
@@ -392,10 +400,21 @@ def _fe_coupling_matrix(law, out, n, p, ok):
     """(n, n) coupling of the contacts (:func:`reducer.compliance.pair_coupling`, its phase lookup done once per
     contact rather than once per pair)."""
     K = np.zeros((n, n))
-    n_m = law.coupling.shape[3]
     mcs = np.empty(n, dtype=np.int64)
     ws = np.empty(n)
     iis = np.empty(n, dtype=np.int64)
+    _fe_coupling_into(law, out, n, p, ok, K, mcs, ws, iis)
+    return K
+
+
+@register_jitable(_nrt=False)
+def _fe_coupling_into(law, out, n, p, ok, K, mcs, ws, iis):
+    """:func:`_fe_coupling_matrix` into the caller's ``K`` (its first ``n`` x ``n`` block), with the scratch ``mcs``,
+    ``iis`` (int64) and ``ws`` (no allocation)."""
+    n_m = law.coupling.shape[3]
+    for c in range(n):
+        for d in range(n):
+            K[c, d] = 0.0
     for c in range(n):
         fc = p[c] - law.m0
         mc = int(math.floor(fc))
@@ -423,7 +442,6 @@ def _fe_coupling_matrix(law, out, n, p, ok):
             if 0 <= mc + sh < n_m and 0 <= md + sh < n_m:
                 v += w * law.coupling[rc, rd, i1, mc + sh, md + sh]
             K[c, d] = v
-    return K
 
 
 @register_jitable
@@ -784,10 +802,39 @@ def mesh_forces_fe(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
     -gap_c - sum_d K_cd F_d`` (the coupling of the other loaded contacts), ``Phi_c`` the FE single-pair law at its
     position and ``k_c`` its slope (the damping per unit stiffness ``beta`` as in :func:`contact_load`): a small
     piecewise-linear system, solved by Newton's method (:func:`_fe_newton`, exact in a few iterations). Not wired
-    into the solvers (docs/fe-validation.md section 4 says what wiring it takes)."""
+    into the solvers (docs/fe-validation.md section 4 says what wiring it takes). This form allocates its scratch
+    per call; :func:`mesh_forces_fe_into` takes it from the caller (for kernels compiled without reference
+    counting)."""
+    scratch = fe_scratch(FE_MAX_CLOSED)
+    mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                        slack, acc, np.empty((2, 2), dtype=np.int64), scratch[0], scratch[1], scratch[2], scratch[3],
+                        scratch[4])
+
+
+FE_MAX_CLOSED = 64
+"""Closed contacts of one plate that :func:`fe_scratch`'s default holds (the shipped designs close 3-8 at 2.7x their
+load; more is refused, never truncated)."""
+FE_SCRATCH_ROWS = 6
+"""Float rows of :func:`fe_scratch`'s vector scratch: q, p, closing, loads, residual, slope (the coupling's phase
+weights share the residual's row: they are used before it)."""
+
+
+@register_jitable
+def fe_scratch(n):
+    """The scratch of :func:`mesh_forces_fe_into` for up to ``n`` closed contacts: (vectors (6, n), int64 (2, n),
+    bool (n,), coupling (n, n), Jacobian (n, n))."""
+    return (np.empty((FE_SCRATCH_ROWS, n)), np.empty((2, n), dtype=np.int64), np.empty(n, dtype=np.bool_),
+            np.empty((n, n)), np.empty((n, n)))
+
+
+@register_jitable(_nrt=False)
+def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                        slack, acc, win, vec, ints, ok, K, J):
+    """:func:`mesh_forces_fe` with every array owned by the caller (no allocation; :func:`fe_scratch` makes them
+    once): ``win`` (2, 2) int64, ``vec`` (6, n), ``ints`` (2, n) int64, ``ok`` (n,) bool, ``K`` and ``J`` (n, n),
+    ``n`` at least the closed contacts of one plate (more raise ValueError: never a truncated sum)."""
     for q in range(6):
         out[q] = 0.0
-    win = np.empty((2, 2), dtype=np.int64)
     mesh_window(g, x1, y1, th1, x2, y2, window, win)
     nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
     m = 0
@@ -801,17 +848,18 @@ def mesh_forces_fe(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
             m += 1
     if m == 0:
         return
-    q, p, ok = _fe_rows_at(g, m, table, th1, x2 - x1, y2 - y1)  # positions relative to W's centre
-    closing = np.empty(m)
+    if m > K.shape[0] or m > vec.shape[1]:
+        raise ValueError("reducer.ltca.mesh_forces_fe_into: more closed contacts than its scratch holds")
+    q, p, closing, f, r, slope = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
+    _fe_rows_into(g, m, table, th1, x2 - x1, y2 - y1, q, p, ok)  # positions relative to W's centre
     for c in range(m):
         px, py = table[c, C_PX], table[c, C_PY]
         fx, fy = table[c, C_FX], table[c, C_FY]
         u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
         closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
-    K = _fe_coupling_matrix(law, table, m, p, ok)
-    f = np.zeros(m)
-    _fe_newton(law, q, K, table, closing, beta, ok, m, f)
+    _fe_coupling_into(law, table, m, p, ok, K, ints[0], r, ints[1])
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope)
     for c in range(m):
         if f[c] <= 0.0:
             continue
@@ -829,11 +877,18 @@ def _fe_newton(law, q, K, table, closing, beta, ok, m, f):
     piecewise-linear law (the damping's slope held), from the uncoupled loads; Gaussian elimination in place."""
     J = np.empty((m, m))
     r = np.empty(m)
+    slope = np.empty(m)
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope)
+
+
+@register_jitable(_nrt=False)
+def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope):
+    """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r`` and ``slope`` (no allocation)."""
     for c in range(m):
+        f[c] = 0.0
         if ok[c]:
             fc, kc = pair_law_load(law, q[c], -table[c, C_GAP])
             f[c] = max(fc + beta * kc * closing[c], 0.0) if fc > 0.0 else 0.0
-    slope = np.empty(m)
     for _ in range(30):
         worst = 0.0
         scale = 0.0
@@ -885,8 +940,10 @@ def static_mesh_forces_fe(g, law, x1, y1, th1, plates, window):
     table = np.empty((PAIR_MAX_CONTACTS, N_COLUMNS))
     out = np.zeros(6)
     no_slack = np.zeros((2, 1))
+    win = np.empty((2, 2), dtype=np.int64)
+    vec, ints, ok, K, J = fe_scratch(FE_MAX_CLOSED)
     for i in range(n):
-        mesh_forces_fe(g, law, x1, y1, th1, 0.0, 0.0, 0.0, plates[i, 0], plates[i, 1], plates[i, 2], 0.0, 0.0, 0.0,
-                       window, 0.0, table, out, no_slack, -1.0)
+        mesh_forces_fe_into(g, law, x1, y1, th1, 0.0, 0.0, 0.0, plates[i, 0], plates[i, 1], plates[i, 2], 0.0, 0.0,
+                            0.0, window, 0.0, table, out, no_slack, -1.0, win, vec, ints, ok, K, J)
         res[i] = out
     return res

@@ -44,6 +44,12 @@ def test_the_wheel_runs_from_outside_the_checkout(tmp_path):
     assert Path(design["path"]).parent.name == "designs" and REPO not in Path(design["path"]).parents
     ltca = json.loads(_run([exe, "ltca", "--json"], cwd=work, env=env))
     assert 1 <= ltca["pairs_in_contact_min"] <= ltca["pairs_in_contact_max"]
+    # the FE pair law's committed tables are package data, read without the FE (the wheel's own dependencies)
+    shapes = _run([py, "-c", "from reducer.design import load_design, shipped_designs\n"
+                   "from reducer.fe_law_tables import packaged_fe_pair_law\n"
+                   "for p in shipped_designs(): print(packaged_fe_pair_law(load_design(p)).approach.shape)"],
+                  cwd=work, env=env)
+    assert len(shapes.split()) >= 4
     _run([exe, "vp", "--duration", "0.05", "--no-figures", "--out", "vp"], cwd=work, env=env)
     assert any((work / "vp").iterdir())
     site = Path(_run([py, "-c", "import reducer, pathlib; print(pathlib.Path(reducer.__file__).parent.parent)"],

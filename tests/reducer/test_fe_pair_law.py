@@ -175,3 +175,37 @@ def test_per_step_forces_are_the_ltca_at_its_pose(model, coupling):
         assert out[0, 2] == pytest.approx(-T_PLATE, rel=1e-8)
         assert out[0, 4] == pytest.approx(sol.load.sum(), rel=1e-8)
         assert int(out[0, 5]) == int((sol.load > 0).sum())
+
+
+def test_per_step_forces_without_allocation_are_the_allocating_ones(model):
+    """reducer.ltca.mesh_forces_fe_into (the caller's scratch, compiled here without numba's reference counting,
+    as the involute kernel and the lumped helpers are) gives the allocating mesh_forces_fe's forces bit for bit,
+    with a moving state (damping on); too small a scratch is refused, never a truncated sum."""
+    from numba import njit
+
+    @njit(_nrt=False)
+    def into(g, law, th1, x2, y2, th2, table, out, slack, win, vec, ints, ok, K, J):
+        ltca.mesh_forces_fe_into(g, law, 0.0, 0.0, th1, 1e-3, -2e-3, 0.5, x2, y2, th2, 0.0, 0.0, 0.3,
+                                 ltca.PAIR_WINDOW_TEETH, 2e-5, table, out, slack, -1.0, win, vec, ints, ok, K, J)
+
+    @njit
+    def alloc(g, law, th1, x2, y2, th2, table, out, slack):
+        ltca.mesh_forces_fe(g, law, 0.0, 0.0, th1, 1e-3, -2e-3, 0.5, x2, y2, th2, 0.0, 0.0, 0.3,
+                            ltca.PAIR_WINDOW_TEETH, 2e-5, table, out, slack, -1.0)
+
+    law = _law(coupling=2e-10, curvature=0.3)
+    g = model.geometry
+    slack = np.zeros((2, 1))
+    for th in (0.0, 0.3 * 2 * math.pi / model.z2):
+        sol = ltca.solve_position_fe(model, law, th, T_PLATE)
+        x2, y2 = model.a_w * math.cos(th), model.a_w * math.sin(th)
+        th1 = model.ratio * th + sol.dtheta
+        a = np.zeros(6)
+        b = np.zeros(6)
+        alloc(g, law, th1, x2, y2, model.gamma0, np.empty((ltca.PAIR_MAX_CONTACTS, tc.N_COLUMNS)), a, slack)
+        into(g, law, th1, x2, y2, model.gamma0, np.empty((ltca.PAIR_MAX_CONTACTS, tc.N_COLUMNS)), b, slack,
+             np.empty((2, 2), dtype=np.int64), *ltca.fe_scratch(ltca.FE_MAX_CLOSED))
+        assert a[5] >= 2 and np.array_equal(a, b)
+    with pytest.raises(ValueError, match="more closed contacts than its scratch holds"):
+        into(g, law, th1, x2, y2, model.gamma0, np.empty((ltca.PAIR_MAX_CONTACTS, tc.N_COLUMNS)), b, slack,
+             np.empty((2, 2), dtype=np.int64), *ltca.fe_scratch(1))
