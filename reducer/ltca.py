@@ -850,16 +850,14 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
         return
     if m > K.shape[0] or m > vec.shape[1]:
         raise ValueError("reducer.ltca.mesh_forces_fe_into: more closed contacts than its scratch holds")
-    q, p, closing, f, r, slope = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
-    _fe_rows_into(g, m, table, th1, x2 - x1, y2 - y1, q, p, ok)  # positions relative to W's centre
+    closing, f = vec[2], vec[3]
     for c in range(m):
         px, py = table[c, C_PX], table[c, C_PY]
         fx, fy = table[c, C_FX], table[c, C_FY]
         u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
         closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
-    _fe_coupling_into(law, table, m, p, ok, K, ints[0], r, ints[1])
-    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope)
+    fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J)
     for c in range(m):
         if f[c] <= 0.0:
             continue
@@ -869,6 +867,18 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
         out[3] += f[c] * table[c, C_ARM2]
         out[4] += f[c]
         out[5] += 1.0
+
+
+@register_jitable(_nrt=False)
+def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J):
+    """The loads of the ``m`` closed contacts at the top of ``table`` under the FE pair law with its coupling, into
+    ``vec[3]`` (0 where a contact carries none), their closing speeds given in ``vec[2]``; ``(dx, dy)`` the plate's
+    gear centre from W's, ``th1`` W's turn; scratch as :func:`mesh_forces_fe_into` (``m`` within it: the caller
+    checks). The per-contact law of the involute kernel and of :func:`mesh_forces_fe_into`."""
+    q, p, closing, f, r, slope = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
+    _fe_rows_into(g, m, table, th1, dx, dy, q, p, ok)  # positions relative to W's centre
+    _fe_coupling_into(law, table, m, p, ok, K, ints[0], r, ints[1])
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope)
 
 
 @register_jitable

@@ -29,15 +29,16 @@ import math
 import mujoco
 import numba
 import numpy as np
+from numba.extending import overload
 
 from mbsim.measures import measure_row, record_stop, set_drive
 from mbsim.stepping import add_pair_force
 from reducer import jitcache, ltca
-from reducer.compliance import pair_compliance
+from reducer.compliance import FEPairLaw, pair_compliance
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
-from reducer.ltca import contact_load, mesh_window
+from reducer.ltca import FE_MAX_CLOSED, contact_load, fe_loads_into, fe_scratch, mesh_window
 from reducer.mesh import damping_per_stiffness
 from reducer.tooth_contact import (
     C_FX,
@@ -132,9 +133,124 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
     return touching
 
 
+@numba.njit(cache=True, _nrt=False)
+def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com,
+                       rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+    """:func:`involute_forces` with the FE-informed pair law (``law`` a :class:`reducer.compliance.FEPairLaw`): per
+    plate the closed contacts' loads solved together with their coupling (:func:`reducer.ltca.fe_loads_into`, the
+    law of :func:`reducer.ltca.mesh_forces_fe`), then applied one by one as :func:`involute_forces` applies them.
+    ``vec``, ``ints``, ``ok``, ``K``, ``J``: :func:`reducer.ltca.fe_scratch` (no allocation here)."""
+    n = plate_body.shape[0]
+    ob = out_body
+    for q in range(6):
+        xfrc[ob, q] = 0.0
+    ox, oy = xpos[ob, 0], xpos[ob, 1]
+    th1 = math.atan2(xmat[ob, 3], xmat[ob, 0])
+    ro = rootid[ob]
+    touching = 0
+    wo = cvel[ob, 2]
+    vox = cvel[ob, 3] - wo * (oy - subtree_com[ro, 1])
+    voy = cvel[ob, 4] + wo * (ox - subtree_com[ro, 0])
+    closing = vec[2]
+    loads = vec[3]
+    for i in range(n):
+        pb = plate_body[i]
+        for q in range(6):
+            xfrc[pb, q] = 0.0
+        for q in range(5):
+            stats[i, q] = 0.0
+        pcos, psin = xmat[pb, 0], xmat[pb, 3]
+        thp = math.atan2(psin, pcos)
+        gx = xpos[pb, 0] - lb * pcos
+        gy = xpos[pb, 1] - lb * psin
+        th2 = thp + gamma[i]
+        mesh_window(g, ox, oy, th1, gx, gy, window, win)
+        rp = rootid[pb]
+        a_i = -1.0
+        if dt > 0.0:
+            wp = cvel[pb, 2]
+            vpx = cvel[pb, 3] - wp * (oy - subtree_com[rp, 1])
+            vpy = cvel[pb, 4] + wp * (ox - subtree_com[rp, 0])
+            acc[i] += SLACK_SAFETY * (math.sqrt((vpx - vox) ** 2 + (vpy - voy) ** 2) + abs(wp - wo) * reach) * dt
+            a_i = acc[i]
+        nc = mesh_contacts(g, ox, oy, th1, gx, gy, th2, win, 0.0, table, slack[i], a_i)
+        m = 0
+        for c in range(nc):  # the closed contacts to the top of the table
+            if table[c, C_GAP] < 0.0:
+                if m != c:
+                    for col in range(N_COLUMNS):
+                        tmp = table[m, col]
+                        table[m, col] = table[c, col]
+                        table[c, col] = tmp
+                m += 1
+        if m == 0:
+            continue
+        if m > K.shape[0]:
+            raise ValueError("involute_forces_fe: more closed contacts than the scratch holds")
+        wz1 = cvel[ob, 2]
+        wz2 = cvel[pb, 2]
+        for c in range(m):
+            px, py = table[c, C_PX], table[c, C_PY]
+            fx, fy = table[c, C_FX], table[c, C_FY]
+            uox = cvel[ob, 3] - wz1 * (py - subtree_com[ro, 1])
+            uoy = cvel[ob, 4] + wz1 * (px - subtree_com[ro, 0])
+            upx = cvel[pb, 3] - wz2 * (py - subtree_com[rp, 1])
+            upy = cvel[pb, 4] + wz2 * (px - subtree_com[rp, 0])
+            closing[c] = -((uox - upx) * fx + (uoy - upy) * fy)
+        fe_loads_into(g, law, table, m, th1, gx - ox, gy - oy, beta, vec, ints, ok, K, J)
+        for c in range(m):
+            f = loads[c]
+            if f <= 0.0:
+                continue
+            px, py = table[c, C_PX], table[c, C_PY]
+            fx, fy = table[c, C_FX], table[c, C_FY]
+            touching += 1
+            fwx, fwy = f * fx, f * fy  # on W; minus on the plate
+            add_pair_force(xfrc, xipos, ob, pb, px, py, xpos[pb, 2], fwx, fwy)
+            stats[i, 0] += f
+            stats[i, 1] += fwx
+            stats[i, 2] += fwy
+            stats[i, 3] += (px - ox) * fwy - (py - oy) * fwx
+            stats[i, 4] += 1.0
+    return touching
+
+
+def plate_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid,
+                 xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+    """The tooth forces of the pair law ``pc`` is: :func:`involute_forces` (a
+    :class:`reducer.compliance.PairCompliance`, the scratch unused) or :func:`involute_forces_fe` (a
+    :class:`reducer.compliance.FEPairLaw`). Chosen by type when compiled (the stub's :func:`overload`); from Python,
+    by isinstance."""
+    if isinstance(pc, FEPairLaw):
+        return involute_forces_fe(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
+                                  subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok,
+                                  K, J)
+    return involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
+                           subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
+
+
+def _pe_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid,
+               xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+    return involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
+                           subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
+
+
+def _fe_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid,
+               xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+    return involute_forces_fe(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
+                              subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J)
+
+
+@overload(plate_forces)
+def _plate_forces_compiled(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
+                           subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+    return _fe_forces if getattr(pc, "instance_class", None) is FEPairLaw else _pe_forces
+
+
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos,
-           cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check, win, primed):
+           cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check, win, primed, vec, ints,
+           ok, K, J):
     """``nstep`` MuJoCo steps with the involute tooth forces of each step's start state (``step1``/``step2``:
     ``mj_step1``/``mj_step2`` as ctypes functions). Returns ``(steps done, touching)``; stops early when a
     position or speed is not finite (``steps done < nstep``). ``primed``: the caller has just done ``mj_step1``
@@ -144,8 +260,9 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
     for s in range(nstep):
         if s > 0 or not primed:
             step1(mp, dp)
-        touching = involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
-                                   subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
+        touching = plate_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
+                                subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K,
+                                J)
         step2(mp, dp)
         if check:
             for q in range(qvel.size):
@@ -158,7 +275,7 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
 def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g, pc, out_body, plate_body, gamma,
             lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
             skip_dt, qpos, qvel, qacc, site_xpos, site_xmat, qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip,
-            warning_number, badqacc, rows, times):
+            warning_number, badqacc, rows, times, vec, ints, ok, K, J):
     """Records ``start .. stop - 1`` of a run in one call (:meth:`mbsim.contacts.base.ToothContact.advance_records`):
     per record the controls at the interval's mid-time ``t + every dt / 2`` (:func:`mbsim.measures.set_drive`),
     ``every`` steps of :func:`_steps` (``dt`` the model's timestep, ``skip_dt`` its skipping argument), ``t``
@@ -172,7 +289,7 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
         set_drive(ctrl, act, drive, t + 0.5 * every * dt)
         done, touching = _steps(step1, step2, every, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta,
                                 xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
-                                skip_dt, qvel, True, win, primed)
+                                skip_dt, qvel, True, win, primed, vec, ints, ok, K, J)
         for _ in range(done):
             t += dt
         times[r] = t
@@ -190,9 +307,21 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
 class InvoluteKernel:
     """The involute tooth contact of one compiled model (no tooth geoms): forces into ``data.xfrc_applied``."""
 
-    def __init__(self, model: mujoco.MjModel, design, case, *, window: int = WINDOW_TEETH, beam_points: int = 400):
+    def __init__(self, model: mujoco.MjModel, design, case, *, window: int = WINDOW_TEETH, beam_points: int = 400,
+                 fe_law: FEPairLaw | None = None):
+        """``fe_law``: the FE-informed pair law (``compliance_model = "fe"``, e.g.
+        :func:`reducer.fe_law_tables.packaged_fe_pair_law` of ``design``) in place of the potential-energy
+        compliance; not the default (docs/fe-validation.md section 4)."""
         m = ltca.design_model(design) if beam_points == 400 else ltca.ltca_model(design, beam_points=beam_points)
         self.geometry, self.compliance = m.geometry, m.compliance
+        self.fe_law = fe_law
+        if fe_law is not None:
+            if not isinstance(fe_law, FEPairLaw):
+                raise SolverError(f"the involute contact's fe_law: a {type(fe_law).__name__} is not allowed; must be "
+                                  "a reducer.compliance.FEPairLaw")
+            self.compliance = fe_law
+        # the FE law's scratch (reducer.ltca.fe_scratch; one contact's worth, unused, with the potential-energy law)
+        self.scratch = fe_scratch(FE_MAX_CLOSED if fe_law is not None else 1)
         self.n = n = design.layout.n_plates
         self.gamma = np.array([plate_tooth_turn(design, i) for i in range(n)])
         self.lb = float(design.layout.bearing_offset_m)
@@ -215,10 +344,11 @@ class InvoluteKernel:
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData) -> int:
         """Forces at the current kinematics (after ``mj_step1`` or ``mj_kinematics`` + ``mj_comPos`` +
         ``mj_comVel``) into ``data.xfrc_applied`` and :attr:`stats`."""
-        self.touching = involute_forces(self.geometry, self.compliance, self.out_body, self.plate_body, self.gamma,
-                                        self.lb, self.window, self.beta, data.xpos, data.xmat, data.xipos,
-                                        data.cvel, data.subtree_com, self.rootid, data.xfrc_applied, self.stats,
-                                        self.table, self.slack, self.acc, self.reach, self._dt(model), self.win)
+        self.touching = plate_forces(self.geometry, self.compliance, self.out_body, self.plate_body, self.gamma,
+                                     self.lb, self.window, self.beta, data.xpos, data.xmat, data.xipos,
+                                     data.cvel, data.subtree_com, self.rootid, data.xfrc_applied, self.stats,
+                                     self.table, self.slack, self.acc, self.reach, self._dt(model), self.win,
+                                     *self.scratch)
         return self.touching
 
     def _dt(self, model) -> float:
@@ -242,7 +372,7 @@ class InvoluteKernel:
                                      self.out_body, self.plate_body, self.gamma, self.lb, self.window, self.beta,
                                      data.xpos, data.xmat, data.xipos, data.cvel, data.subtree_com, self.rootid,
                                      data.xfrc_applied, self.stats, self.table, self.slack, self.acc, self.reach,
-                                     self._dt(model), data.qvel, True, self.win, False)
+                                     self._dt(model), data.qvel, True, self.win, False, *self.scratch)
         return done
 
     def records(self, model: mujoco.MjModel, data: mujoco.MjData, plan, rows, times, start: int, stop: int,
@@ -259,7 +389,7 @@ class InvoluteKernel:
             self.beta, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com, self.rootid, d.xfrc_applied, self.stats,
             self.table, self.slack, self.acc, self.reach, self._dt(model), d.qpos, d.qvel, d.qacc, d.site_xpos,
             d.site_xmat, d.qfrc_spring, d.qfrc_damper, p.iq, p.fq, p.col, p.defl, p.n, p.slip, d.warning.number,
-            p.badqacc, rows, times)
+            p.badqacc, rows, times, *self.scratch)
         if d.time != t:
             raise SolverError(f"the involute records loop: MuJoCo's time {d.time!r} s differs from the loop's {t!r} s "
                               "(the steps did not advance the time by the timestep)")
@@ -292,6 +422,17 @@ class InvoluteKernel:
             c, s = data.xmat[pb, 0], data.xmat[pb, 3]
             gx, gy = data.xpos[pb, 0] - self.lb * c, data.xpos[pb, 1] - self.lb * s
             th2 = math.atan2(s, c) + self.gamma[i]
+            if self.fe_law is not None:  # the closed contacts' loads together (their coupling), no damping
+                t = tc.contacts(g, (ox, oy, th1, gx, gy, th2), gap_max=0.0)
+                t = np.ascontiguousarray(t[t[:, tc.C_GAP] < 0.0])
+                vec, ints, ok, K, J = self.scratch
+                vec[2, :len(t)] = 0.0
+                if len(t):
+                    fe_loads_into(g, self.fe_law, t, len(t), th1, gx - ox, gy - oy, 0.0, vec, ints, ok, K, J)
+                for r, f in zip(t, vec[3, :len(t)].copy(), strict=True):
+                    if f > 0.0:
+                        rows.append((r[tc.C_PX], r[tc.C_PY], data.xpos[pb, 2], f * r[tc.C_FX], f * r[tc.C_FY]))
+                continue
             for r in tc.contacts(g, (ox, oy, th1, gx, gy, th2), gap_max=0.0):
                 j, k = int(r[tc.C_J]), int(r[tc.C_K])
                 lam = pair_compliance(self.compliance, ox, oy, th1 + j * g.pitch1 + g.dev1[j], gx, gy,

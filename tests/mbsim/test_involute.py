@@ -166,3 +166,59 @@ def test_timestep_scan_reports_a_lost_mesh_as_a_row(design):
     (row,) = convergence.timestep_scan(design, [8e-5])
     assert "lost the mesh" in row["failed"]
     assert row["omega_dt"] > 2 * OMEGA_DT_REFUSE
+
+
+def _with_fe_law(proto, design, case):
+    """``proto``'s involute contact with the committed FE-informed pair law (compliance_model "fe") in place of the
+    potential-energy compliance (not the default: docs/fe-validation.md section 4)."""
+    from mbsim.contacts.involute_kernel import InvoluteKernel
+    from reducer.fe_law_tables import packaged_fe_pair_law
+
+    law = packaged_fe_pair_law(design)
+    proto.contact.kernel = InvoluteKernel(proto.model, design, case, fe_law=law)
+    return law
+
+
+def test_fe_law_kernel_at_the_ltca_pose_gives_the_ltca_loads(design):
+    """With the FE pair law the kernel (the coupled loads of each plate's closed contacts, through MuJoCo's body
+    frames) carries the LTCA's torque with the law at its pose, with its pairs; the rendered contact forces are the
+    same loads."""
+    case = design.case("vp360")
+    proto = Prototype(design, case, options=BuildOptions(contact_model="involute"))
+    law = _with_fe_law(proto, design, case)
+    m, d = proto.model, proto.data
+    model = ltca.design_model(design)
+    for theta_c in (0.0, 0.4 * 2 * math.pi / model.z2):
+        sol = ltca.solve_position_fe(model, law, theta_c, 1100.0 / 3)
+        q = builder.nominal_qpos(design, theta_c)
+        q["output"] = q["output"] + sol.dtheta
+        builder.set_qpos(m, d, q)
+        proto.forward()
+        sums = proto.contact.plate_sums(m, d)
+        np.testing.assert_allclose(-sums[:, 3], 1100.0 / 3, rtol=1e-8)
+        assert np.all(sums[:, 4] == np.count_nonzero(sol.load > 0))
+        forces = proto.contact.contact_forces(m, d)
+        assert len(forces) == sums[:, 4].sum()
+        np.testing.assert_allclose(np.hypot(forces[:, 3], forces[:, 4]).sum(), sums[:, 0].sum(), rtol=1e-9)
+
+
+def test_fe_law_compiled_steps_equal_python_steps(design):
+    """The compiled loop with the FE law (the law's scratch threaded through it, no allocation) steps as the Python
+    loop does, bit for bit, from a loaded state."""
+    ref = _loaded_state(design)
+    state = mujoco.MjData(ref.model)
+    mujoco.mj_copyData(state, ref.model, ref.data)
+    results = []
+    for compiled in (True, False):
+        case = short_case(design)
+        proto = Prototype(design, case, options=BuildOptions(contact_model="involute"))
+        _with_fe_law(proto, design, case)
+        mujoco.mj_copyData(proto.data, proto.model, state)
+        proto.contact.kernel.reset()
+        proto.contact.use_compiled = compiled
+        for _ in range(3):
+            proto.advance(20)
+        results.append((proto.data.qpos.copy(), proto.contact.plate_sums(proto.model, proto.data)))
+    np.testing.assert_array_equal(results[1][0], results[0][0])
+    np.testing.assert_array_equal(results[1][1], results[0][1])
+    assert results[0][1][:, 4].min() >= 2  # loaded: several pairs on every plate
