@@ -801,8 +801,9 @@ def mesh_forces_fe(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
     Each contact of the window with a negative gap carries ``F_c = Phi_c(delta_c) + beta k_c v_c`` with ``delta_c =
     -gap_c - sum_d K_cd F_d`` (the coupling of the other loaded contacts), ``Phi_c`` the FE single-pair law at its
     position and ``k_c`` its slope (the damping per unit stiffness ``beta`` as in :func:`contact_load`): a small
-    piecewise-linear system, solved by Newton's method (:func:`_fe_newton`, exact in a few iterations). Not wired
-    into the solvers (docs/fe-validation.md section 4 says what wiring it takes). This form allocates its scratch
+    piecewise-linear system, solved by Newton's method (:func:`_fe_newton`, exact in a few iterations). Not the
+    lumped mesh's or the statics' (docs/fe-validation.md section 4: the involute contact has it as an option,
+    through :func:`fe_loads_into`). This form allocates its scratch
     per call; :func:`mesh_forces_fe_into` takes it from the caller (for kernels compiled without reference
     counting)."""
     scratch = fe_scratch(FE_MAX_CLOSED)
