@@ -858,7 +858,7 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
         u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
         closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
-    fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J)
+    fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J, False)
     for c in range(m):
         if f[c] <= 0.0:
             continue
@@ -871,15 +871,17 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
 
 
 @register_jitable(_nrt=False)
-def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J):
+def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J, warm=False):
     """The loads of the ``m`` closed contacts at the top of ``table`` under the FE pair law with its coupling, into
     ``vec[3]`` (0 where a contact carries none), their closing speeds given in ``vec[2]``; ``(dx, dy)`` the plate's
     gear centre from W's, ``th1`` W's turn; scratch as :func:`mesh_forces_fe_into` (``m`` within it: the caller
-    checks). The per-contact law of the involute kernel and of :func:`mesh_forces_fe_into`."""
+    checks). ``warm``: Newton's method starts from the loads the caller put in ``vec[3]`` (the previous step's)
+    instead of the uncoupled ones; the solution is the same to the method's tolerance (1e-12 of the loads). The
+    per-contact law of the involute kernel and of :func:`mesh_forces_fe_into`."""
     q, p, closing, f, r, slope = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
     _fe_rows_into(g, m, table, th1, dx, dy, q, p, ok)  # positions relative to W's centre
     _fe_coupling_into(law, table, m, p, ok, K, ints[0], r, ints[1])
-    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope)
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm)
 
 
 @register_jitable
@@ -889,13 +891,18 @@ def _fe_newton(law, q, K, table, closing, beta, ok, m, f):
     J = np.empty((m, m))
     r = np.empty(m)
     slope = np.empty(m)
-    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope)
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, False)
 
 
 @register_jitable(_nrt=False)
-def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope):
-    """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r`` and ``slope`` (no allocation)."""
+def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm=False):
+    """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r`` and ``slope`` (no allocation); ``warm``:
+    from the loads given in ``f`` (those of contacts that cannot carry set to 0)."""
     for c in range(m):
+        if warm:
+            if not ok[c] or f[c] < 0.0:
+                f[c] = 0.0
+            continue
         f[c] = 0.0
         if ok[c]:
             fc, kc = pair_law_load(law, q[c], -table[c, C_GAP])

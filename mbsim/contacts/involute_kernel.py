@@ -44,8 +44,12 @@ from reducer.tooth_contact import (
     C_FX,
     C_FY,
     C_GAP,
+    C_J,
+    C_K,
+    C_KIND,
     C_PX,
     C_PY,
+    C_SIDE,
     N_COLUMNS,
     mesh_contacts,
 )
@@ -135,11 +139,14 @@ def involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, 
 
 @numba.njit(cache=True, _nrt=False)
 def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com,
-                       rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+                       rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J, prev_i, prev_f):
     """:func:`involute_forces` with the FE-informed pair law (``law`` a :class:`reducer.compliance.FEPairLaw`): per
     plate the closed contacts' loads solved together with their coupling (:func:`reducer.ltca.fe_loads_into`, the
     law of :func:`reducer.ltca.mesh_forces_fe`), then applied one by one as :func:`involute_forces` applies them.
-    ``vec``, ``ints``, ``ok``, ``K``, ``J``: :func:`reducer.ltca.fe_scratch` (no allocation here)."""
+    ``vec``, ``ints``, ``ok``, ``K``, ``J``: :func:`reducer.ltca.fe_scratch` (no allocation here). ``prev_i`` (N, 1 +
+    n) int64 and ``prev_f`` (N, n): each plate's closed contacts of the last call (count, keys) and their loads, from
+    which Newton's method starts (the contacts of consecutive steps are mostly the same; a new one starts at 0); a
+    count of 0 (:meth:`InvoluteKernel.reset`) starts from the uncoupled loads."""
     n = plate_body.shape[0]
     ob = out_body
     for q in range(6):
@@ -184,8 +191,9 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
                         table[c, col] = tmp
                 m += 1
         if m == 0:
+            prev_i[i, 0] = 0
             continue
-        if m > K.shape[0]:
+        if m > K.shape[0] or m >= prev_i.shape[1]:
             raise ValueError("involute_forces_fe: more closed contacts than the scratch holds")
         wz1 = cvel[ob, 2]
         wz2 = cvel[pb, 2]
@@ -197,7 +205,22 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
             upx = cvel[pb, 3] - wz2 * (py - subtree_com[rp, 1])
             upy = cvel[pb, 4] + wz2 * (px - subtree_com[rp, 0])
             closing[c] = -((uox - upx) * fx + (uoy - upy) * fy)
-        fe_loads_into(g, law, table, m, th1, gx - ox, gy - oy, beta, vec, ints, ok, K, J)
+        n_prev = prev_i[i, 0]
+        for c in range(m):
+            key = ((int(table[c, C_J]) * 4096 + int(table[c, C_K])) * 4 + int(table[c, C_SIDE]) + 1) * 8 + int(
+                table[c, C_KIND])
+            ints[0, c] = key
+            loads[c] = 0.0
+            for e in range(n_prev):
+                if prev_i[i, 1 + e] == key:
+                    loads[c] = prev_f[i, e]
+                    break
+        for c in range(m):
+            prev_i[i, 1 + c] = ints[0, c]  # the keys, before the coupling's scratch takes ints
+        fe_loads_into(g, law, table, m, th1, gx - ox, gy - oy, beta, vec, ints, ok, K, J, n_prev > 0)
+        prev_i[i, 0] = m
+        for c in range(m):
+            prev_f[i, c] = loads[c]
         for c in range(m):
             f = loads[c]
             if f <= 0.0:
@@ -216,7 +239,7 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
 
 
 def plate_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid,
-                 xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+                 xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J, prev_i, prev_f):
     """The tooth forces of the pair law ``pc`` is: :func:`involute_forces` (a
     :class:`reducer.compliance.PairCompliance`, the scratch unused) or :func:`involute_forces_fe` (a
     :class:`reducer.compliance.FEPairLaw`). Chosen by type when compiled (the stub's :func:`overload`); from Python,
@@ -224,33 +247,35 @@ def plate_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xma
     if isinstance(pc, FEPairLaw):
         return involute_forces_fe(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
                                   subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok,
-                                  K, J)
+                                  K, J, prev_i, prev_f)
     return involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
                            subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
 
 
 def _pe_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid,
-               xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+               xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J, prev_i, prev_f):
     return involute_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
                            subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win)
 
 
 def _fe_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid,
-               xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+               xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J, prev_i, prev_f):
     return involute_forces_fe(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
-                              subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J)
+                              subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J,
+                              prev_i, prev_f)
 
 
 @overload(plate_forces)
 def _plate_forces_compiled(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
-                           subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J):
+                           subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K, J,
+                           prev_i, prev_f):
     return _fe_forces if getattr(pc, "instance_class", None) is FEPairLaw else _pe_forces
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos,
            cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, qvel, check, win, primed, vec, ints,
-           ok, K, J):
+           ok, K, J, prev_i, prev_f):
     """``nstep`` MuJoCo steps with the involute tooth forces of each step's start state (``step1``/``step2``:
     ``mj_step1``/``mj_step2`` as ctypes functions). Returns ``(steps done, touching)``; stops early when a
     position or speed is not finite (``steps done < nstep``). ``primed``: the caller has just done ``mj_step1``
@@ -262,7 +287,7 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
             step1(mp, dp)
         touching = plate_forces(g, pc, out_body, plate_body, gamma, lb, window, beta, xpos, xmat, xipos, cvel,
                                 subtree_com, rootid, xfrc, stats, table, slack, acc, reach, dt, win, vec, ints, ok, K,
-                                J)
+                                J, prev_i, prev_f)
         step2(mp, dp)
         if check:
             for q in range(qvel.size):
@@ -275,7 +300,7 @@ def _steps(step1, step2, nstep, mp, dp, g, pc, out_body, plate_body, gamma, lb, 
 def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g, pc, out_body, plate_body, gamma,
             lb, window, beta, xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
             skip_dt, qpos, qvel, qacc, site_xpos, site_xmat, qfrc_spring, qfrc_damper, iq, fq, col, defl, n, slip,
-            warning_number, badqacc, rows, times, vec, ints, ok, K, J):
+            warning_number, badqacc, rows, times, vec, ints, ok, K, J, prev_i, prev_f):
     """Records ``start .. stop - 1`` of a run in one call (:meth:`mbsim.contacts.base.ToothContact.advance_records`):
     per record the controls at the interval's mid-time ``t + every dt / 2`` (:func:`mbsim.measures.set_drive`),
     ``every`` steps of :func:`_steps` (``dt`` the model's timestep, ``skip_dt`` its skipping argument), ``t``
@@ -289,7 +314,7 @@ def records(step1, step2, mp, dp, start, stop, every, dt, t, ctrl, act, drive, g
         set_drive(ctrl, act, drive, t + 0.5 * every * dt)
         done, touching = _steps(step1, step2, every, mp, dp, g, pc, out_body, plate_body, gamma, lb, window, beta,
                                 xpos, xmat, xipos, cvel, subtree_com, rootid, xfrc, stats, table, slack, acc, reach,
-                                skip_dt, qvel, True, win, primed, vec, ints, ok, K, J)
+                                skip_dt, qvel, True, win, primed, vec, ints, ok, K, J, prev_i, prev_f)
         for _ in range(done):
             t += dt
         times[r] = t
@@ -321,8 +346,10 @@ class InvoluteKernel:
                                   "a reducer.compliance.FEPairLaw")
             self.compliance = fe_law
         # the FE law's scratch (reducer.ltca.fe_scratch; one contact's worth, unused, with the potential-energy law)
-        self.scratch = fe_scratch(FE_MAX_CLOSED if fe_law is not None else 1)
         self.n = n = design.layout.n_plates
+        size = FE_MAX_CLOSED if fe_law is not None else 1
+        # + each plate's closed contacts of the last step (count and keys; loads): the law's Newton starts there
+        self.scratch = fe_scratch(size) + (np.zeros((n, size + 1), dtype=np.int64), np.zeros((n, size)))
         self.gamma = np.array([plate_tooth_turn(design, i) for i in range(n)])
         self.lb = float(design.layout.bearing_offset_m)
         self.window = int(window)
@@ -358,6 +385,7 @@ class InvoluteKernel:
         """Forget the skipping bounds (after the state was set by hand)."""
         self.slack[:] = 0.0
         self.acc[:] = 0.0
+        self.scratch[5][:, 0] = 0  # the FE law's Newton from the uncoupled loads again
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int, step_functions) -> int:
         """``nstep`` steps; ``step_functions`` the ctypes ``(mj_step1, mj_step2)`` (None: Python loop)."""
@@ -425,10 +453,10 @@ class InvoluteKernel:
             if self.fe_law is not None:  # the closed contacts' loads together (their coupling), no damping
                 t = tc.contacts(g, (ox, oy, th1, gx, gy, th2), gap_max=0.0)
                 t = np.ascontiguousarray(t[t[:, tc.C_GAP] < 0.0])
-                vec, ints, ok, K, J = self.scratch
+                vec, ints, ok, K, J = self.scratch[:5]
                 vec[2, :len(t)] = 0.0
                 if len(t):
-                    fe_loads_into(g, self.fe_law, t, len(t), th1, gx - ox, gy - oy, 0.0, vec, ints, ok, K, J)
+                    fe_loads_into(g, self.fe_law, t, len(t), th1, gx - ox, gy - oy, 0.0, vec, ints, ok, K, J, False)
                 for r, f in zip(t, vec[3, :len(t)].copy(), strict=True):
                     if f > 0.0:
                         rows.append((r[tc.C_PX], r[tc.C_PY], data.xpos[pb, 2], f * r[tc.C_FX], f * r[tc.C_FY]))
