@@ -6,9 +6,11 @@ The three-plate prototype with the involute contact (``contact_model = "involute
 through its load ramp (the model case, the ramp shortened to 0.02 s) to a loaded state; from that state, restored
 each time, ``--steps`` steps of the compiled loop (:meth:`mbsim.contacts.involute_kernel.InvoluteKernel.step`:
 ``mj_step1``, the tooth forces, ``mj_step2``) with the potential-energy compliance and with the committed FE pair law
-(:func:`reducer.fe_law_tables.packaged_fe_pair_law`), alternated, best of ``--repeat`` each. The ratio (potential
-energy's time over the FE law's; higher is faster, 1 the same) is the issue's test "the involute contact's step
-within 10% of today's" (>= 0.909). Written to benchmarks/results.json (``bench_results.record``) unless
+(:func:`reducer.fe_law_tables.packaged_fe_pair_law`), alternated in ``--repeat`` rounds (each round both, in turn
+first; a first round to compile and warm, not counted). The ratio (potential energy's time over the FE law's; higher
+is faster, 1 the same) is the median of the rounds' ratios (the shared machine's load moves single rounds by 2x; the
+best over the best is printed beside it): the issue's test "the involute contact's step within 10% of today's"
+(>= 0.909). Written to benchmarks/results.json (``bench_results.record``) unless
 ``--no-record``.
 """
 
@@ -89,11 +91,12 @@ def main(argv=None) -> int:
             benchmark="benchmarks/fe_step_speed.py",
             what=f"involute contact step with the FE pair law, {design.name}, {args.steps} steps, {args.repeat} "
                  "rounds",
-            ratio=ratio, reference="the same steps with the potential-energy compliance, same process",
+            ratio=median, reference="the same steps with the potential-energy compliance, same process (median of "
+                                    "the rounds' ratios: single rounds move by 2x with the shared machine's load)",
             command=f"python benchmarks/fe_step_speed.py --design {args.design} --steps {args.steps} "
                     f"--repeat {args.repeat}",
             details={"step_us_potential_energy": us["potential_energy"], "step_us_fe": us["fe"],
-                     "median_round_ratio": median, "load_average": load}))
+                     "best_over_best_ratio": ratio, "load_average": load}))
     return 0
 
 
