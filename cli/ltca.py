@@ -38,7 +38,8 @@ def register(subparsers) -> None:
     )
     add_design_option(p)
     p.add_argument("--torque", type=_torques, default=None, metavar="T[,T...]",
-                   help="output torque(s) in N m (default: the design's vp360 load, else its first case's)")
+                   help="output torque(s) in N m (default: the design's vp360 load, else its first case's; with "
+                   "--compliance fe 275,550,1100,1650)")
     p.add_argument("--positions", type=int, default=None,
                    help="mesh positions per cycle (default 64, 8..4096; with --compliance fe 16, 4..1024)")
     p.add_argument("--compliance", choices=COMPLIANCE_CHOICES, default="potential_energy",
