@@ -247,17 +247,25 @@ def run_fe(args: argparse.Namespace) -> int:
     with tqdm(desc=f"FE tables {design.name}", unit="solve", file=sys.stderr, disable=None, leave=False) as tables, \
             tqdm(total=positions, desc=f"FE-LTCA {design.name}", unit="position", file=sys.stderr,
                  disable=None) as bar:
-        law = None
+        law, source = None, None
         t0 = time.perf_counter()
         if not args.no_pair_law:
             from fe import pairlaw
+            from reducer import fe_law_tables
 
-            law = pairlaw.pair_law(fe_model(design, options=opts, progress=tables.update), progress=tables.update)
+            options = pairlaw.law_options(opts)
+            if fe_law_tables.has_packaged(design, options):  # what the solvers read: the committed tables
+                law = fe_law_tables.packaged_fe_pair_law(design, options)
+                source = f"committed (models/fe_tables, key {fe_law_tables.key_of(design, options)})"
+            else:
+                law = pairlaw.pair_law(fe_model(design, options=opts, progress=tables.update), progress=tables.update)
+                source = "computed from the FE bodies (fe.pairlaw; cached)"
         t_law = time.perf_counter() - t0
         report = compare_report(design, torques, n_positions=positions, options=opts, progress=bar.update,
                                 table_progress=tables.update, fe_law=law)
-    # the bodies' tables were built (or read) for the pair law first: their time is in this one
-    report["wall_time_s"]["fe_tables_and_pair_law"] = t_law
+    # when the law is computed, the bodies' tables were built (or read) for it first: their time is in this one
+    report["wall_time_s"]["fe_pair_law"] = t_law
+    report["fe_pair_law_source"] = source
     if out is not None:
         import matplotlib.pyplot as plt  # fe.plots chose the Agg backend
 

@@ -81,6 +81,7 @@ def test_compliance_fe_json_beside_the_analytic_ltca(path, fe_cache, capsys):
     assert err == ""  # the progress bars draw on a terminal only
     rep = json.loads(out)
     assert rep["positions"] == 4 and "cycle" not in rep
+    assert rep["fe_pair_law_source"].startswith("committed")  # the default FE options: the solvers' tables
     (row,) = rep["torques"]
     assert row["torque_Nm"] == 1100.0
     for which in FE_MODELS:
