@@ -40,34 +40,46 @@ def _regular_files(folder: Path) -> list[Path]:
     return sorted(found)
 
 
+def _mjcf_root() -> Path:
+    """The generated models' folder: ``models/mjcf/`` of a checkout, ``mbsim/mjcf/`` of a wheel."""
+    from reducer.resources import data_dir
+
+    return data_dir("mbsim.mjcf")
+
+
 def code_hash(solver: str, design=None) -> str:
     """sha256 over the source of ``reducer/`` and of the solver's package: the code version of a result.
 
     The suite version alone does not change between commits; the sources do. For ``mbsim`` with a
-    ``design``, also the files of its generated model ``models/mjcf/<design>/`` (the contact calibration
-    ``calibration.json`` the run reads, the tooth-piece meshes): the folder is joined by the safe-name rule
-    (:func:`reducer.io.safe_join`) and walked without following links. The digest is memoised per process on
-    the files' paths, sizes and modification times, so that the files are read once per process.
+    ``design``, also the files of its generated model (``models/mjcf/<design>/`` of a checkout, ``mbsim/mjcf/``
+    of an installed wheel, found by :func:`reducer.resources.data_dir`: the contact calibrations the run reads,
+    the tooth-piece meshes): the folder is joined by the safe-name rule (:func:`reducer.io.safe_join`) and walked
+    without following links. The digest is over the files' relative names and contents, so a client and a worker
+    with the suite installed at different paths agree; it is memoised per process on the files' paths, sizes and
+    modification times, so that the files are read once per process.
     """
     from reducer.io import safe_join
 
     if solver not in SOLVERS:
         raise DesignError(f"--solvers: {solver!r} is not allowed; one of {SOLVERS}")
-    files = [p for package in ("reducer", solver) for p in sorted((ROOT / package).rglob("*.py"))]
+
+    files = [(p.relative_to(ROOT).as_posix(), p)
+             for package in ("reducer", solver) for p in sorted((ROOT / package).rglob("*.py"))]
     if solver == "mbsim" and design is not None:
-        model_dir = safe_join(ROOT / "models" / "mjcf", design.name, field="name")
+        mjcf = _mjcf_root()
+        model_dir = safe_join(mjcf, design.name, field="name")
         if model_dir.is_dir():
-            files += _regular_files(model_dir)
-    stamp = tuple((p.relative_to(ROOT).as_posix(), st.st_size, st.st_mtime_ns) for p in files for st in [p.stat()])
-    return _files_digest(str(ROOT), stamp)
+            files += [("mjcf/" + p.relative_to(mjcf).as_posix(), p) for p in _regular_files(model_dir)]
+    stamp = tuple((label, str(p), st.st_size, st.st_mtime_ns) for label, p in files for st in [p.stat()])
+    return _files_digest(stamp)
 
 
 @functools.lru_cache(maxsize=64)
-def _files_digest(root: str, stamp: tuple) -> str:
+def _files_digest(stamp: tuple) -> str:
     h = hashlib.sha256()
-    for rel, _, _ in stamp:
-        h.update(rel.encode())
-        h.update((Path(root) / rel).read_bytes())
+    for label, path, _, _ in stamp:
+        h.update(label.encode())
+        h.update(Path(path).read_bytes())
     return h.hexdigest()
 
 

@@ -261,6 +261,7 @@ def test_the_cache_key_does_not_follow_a_model_folder_link(tmp_path, monkeypatch
     (fake_root / "models" / "mjcf").mkdir(parents=True)
     (fake_root / "models" / "mjcf" / "linked").symlink_to("/")
     monkeypatch.setattr(run_cache, "ROOT", fake_root)
+    monkeypatch.setattr(run_cache, "_mjcf_root", lambda: fake_root / "models" / "mjcf")
     with pytest.raises(OutputError, match="outside"):
         run_cache.code_hash("mbsim", dataclasses.replace(design, name="linked"))
 

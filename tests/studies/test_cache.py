@@ -23,3 +23,24 @@ def test_the_lumped_variant_is_part_of_the_cache_key(design):
     assert free == {"support_crank": "free"}
     assert cache_key(design, case, "lumped", free) != cache_key(design, case, "lumped", held)
     assert cache_key(design, case, "lumped", free) == cache_key(design, case, "lumped", dict(free))
+
+
+def test_the_mujoco_code_version_covers_the_packaged_model_files(design, tmp_path, monkeypatch):
+    """The mbsim code version includes the design's generated model files wherever the install keeps them (a
+    wheel has them under mbsim/mjcf/, not models/mjcf/): changing a calibration there changes the digest, and
+    the digest is over relative names, so a copy of the same files at another path gives the same one."""
+    from studies import cache as run_cache
+
+    def copy_to(root):
+        (root / design.name).mkdir(parents=True)
+        (root / design.name / "calibration_planar.json").write_text('{"k": 1}\n')
+        return root
+
+    a = copy_to(tmp_path / "a")
+    monkeypatch.setattr(run_cache, "_mjcf_root", lambda: a)
+    first = run_cache.code_hash("mbsim", design)
+    b = copy_to(tmp_path / "b")
+    monkeypatch.setattr(run_cache, "_mjcf_root", lambda: b)
+    assert run_cache.code_hash("mbsim", design) == first
+    (b / design.name / "calibration_planar.json").write_text('{"k": 22}\n')  # another size: the memo sees it
+    assert run_cache.code_hash("mbsim", design) != first
