@@ -165,3 +165,14 @@ def test_the_cycle_check_finds_a_cycle_hidden_in_a_function(tmp_path):
     (pkg / "sub" / "__init__.py").write_text("from pkg.sub import c\n")
     (pkg / "sub" / "d.py").write_text("from pkg.sub.c import X\n")
     assert _cycle(_import_graph("pkg", tmp_path)) is None
+
+
+def test_every_code_package_is_shipped_in_the_wheel():
+    """setup.py's CODE names the top-level packages the wheel carries; a new package folder left out of it would
+    import from a checkout and be missing from every installed copy."""
+    import re
+
+    text = (ROOT / "setup.py").read_text()
+    shipped = set(re.findall(r'"(\w+)"', re.search(r"^CODE = \((.*)\)$", text, re.M).group(1)))
+    found = {p.parent.name for p in ROOT.glob("*/__init__.py")} - {"tests", "benchmarks", "build"}
+    assert found <= shipped, f"package folders missing from setup.py's CODE: {sorted(found - shipped)}"
