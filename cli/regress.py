@@ -60,7 +60,12 @@ def run(args: argparse.Namespace) -> int:
         _, stats, case_name, case = regress.compute(design, solver, progress=True)
         if args.update:
             path = regress.golden_path(design, solver, golden_dir=golden_dir)
-            old = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+            old = None
+            if path.exists():
+                try:
+                    old = regress.read_golden(path)
+                except regress.CorruptGoldenError as exc:  # --update is how a corrupt golden is repaired
+                    print(f"threering regress: {solver}: {exc}; rewriting it", file=sys.stderr)
             print(f"threering regress: {solver}: measuring the run's noise ...", file=sys.stderr)
             noise = regress.measure_noise(design, solver, stats, progress=True)
             doc = regress.golden_document(stats, design=design, solver=solver, case_name=case_name, case=case,

@@ -49,6 +49,36 @@ DEFAULT_HARMONICS = 3
 DEFAULT_WINDOW_REVOLUTIONS = 3  # the short run of `threering compare`: whole crank revolutions in the window
 
 
+def within(value, reference, bound, *, angle: bool = False) -> bool:
+    """True when ``|value - reference| <= bound`` (angles: the difference wrapped to (-pi, pi]), and False whenever
+    any of the three is not a finite number or the bound is negative: the one comparison of every verdict of the
+    suite (``compare``'s checks, ``regress``'s goldens, the Monte Carlo samples' statistics), so that no verdict can
+    pass on NaN or infinity (a comparison with NaN is false both ways: ``not (d > bound)`` would pass it)."""
+    try:
+        v, r, b = float(value), float(reference), float(bound)
+    except (TypeError, ValueError):
+        return False
+    if not (math.isfinite(v) and math.isfinite(r) and math.isfinite(b)) or b < 0:
+        return False
+    diff = v - r
+    if angle:
+        diff = (diff + math.pi) % (2 * math.pi) - math.pi
+    return abs(diff) <= b
+
+
+def non_finite(values: dict) -> list[str]:
+    """The keys of ``values`` whose value is not a finite number (NaN, infinity, None, text)."""
+    out = []
+    for key, v in values.items():
+        try:
+            ok = not isinstance(v, bool) and math.isfinite(float(v))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            out.append(key)
+    return out
+
+
 @dataclass(frozen=True)
 class Tolerance:
     """Pass when ``|b - a| <= atol + rtol * |a|`` (``a`` is the reference of the check).
@@ -511,8 +541,10 @@ def judge(a: float | None, b: float | None, tol: Tolerance, *, names: tuple[str,
     a check zero would pass is no check), "pass" / "fail" on ``|b - a| <= atol + resolution + rtol |a|``.
     """
     base = {"between": list(names), "rtol": tol.rtol, "atol": tol.atol}
-    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+    if a is None or b is None:
         return {**base, "verdict": "n/a", "reason": "value missing"}
+    if not (math.isfinite(a) and math.isfinite(b)):  # computed but not a number: a failure, never "n/a" or a pass
+        return {**base, "verdict": "fail", "reason": f"not a finite number ({names[0]} {a!r}, {names[1]} {b!r})"}
     res = float(resolution) if math.isfinite(resolution) else None
     if res is None and need_resolution:
         return {**base, "verdict": "n/a", "reason": "resolution not measured (fewer than two crank revolutions)"}
@@ -530,7 +562,7 @@ def judge(a: float | None, b: float | None, tol: Tolerance, *, names: tuple[str,
     if bound >= big:
         return {**out, "verdict": "below resolution", "reason": f"the bound {bound:.3g} would admit zero"}
     out["scaled_error"] = abs(diff) / bound
-    out["verdict"] = "pass" if abs(diff) <= bound else "fail"
+    out["verdict"] = "pass" if within(b, a, bound, angle=tol.angle) else "fail"
     return out
 
 

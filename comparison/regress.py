@@ -20,7 +20,6 @@ docs/comparison.md, "Regression statistics".
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -213,15 +212,68 @@ def load_golden(design, solver: str, *, golden_dir: Path = GOLDEN_DIR, check_des
             f"golden statistics {str(path)!r} do not exist for design {design.name!r}, solver {solver!r}; "
             f"create them on purpose with: {command_for(solver, design)}"
         )
-    doc = json.loads(path.read_text(encoding="utf-8"))
-    if doc.get("schema") != GOLDEN_SCHEMA:
-        raise DesignError(f"golden file {str(path)!r}: schema {doc.get('schema')!r}; expected {GOLDEN_SCHEMA!r}")
+    doc = read_golden(path, solver=solver, design=design)
     if check_design and doc.get("design_sha256") != design_hash(design):
         raise DesignError(
             f"golden file {str(path)!r} was made for other design data (design_sha256 "
             f"{str(doc.get('design_sha256'))[:12]}..., this design {design_hash(design)[:12]}...); "
             f"regenerate it on purpose with: {command_for(solver, design)}"
         )
+    return doc
+
+
+GOLDEN_KEYS = ("schema", "design", "design_sha256", "solver", "run", "command", "window", "statistics")
+
+
+class CorruptGoldenError(DesignError):
+    """A golden file that is unreadable, truncated or holds what no golden may (a non-finite number, a tolerance
+    that is not finite and positive, a key missing): refused in one line naming the file and the key."""
+
+
+def read_golden(path: Path, *, solver: str | None = None, design=None) -> dict:
+    """The golden document at ``path``, checked on read (:class:`CorruptGoldenError` in one line naming the file
+    and the key otherwise): a JSON object of :data:`GOLDEN_SCHEMA` with the keys :data:`GOLDEN_KEYS`, at least one
+    statistic, every statistic of a guarded family with a finite ``value``, ``rtol`` and ``atol`` finite and
+    >= 0 and its bound ``atol + rtol |value|`` > 0 (a zero bound would fail on round-off; a non-finite one would
+    pass anything). ``json`` reads ``NaN`` and ``Infinity``, so these are looked for here."""
+    from reducer.errors import CorruptFileError
+    from reducer.io import read_json
+
+    fix = f"; regenerate it on purpose with: {command_for(solver, design)}" if solver and design is not None else ""
+    where = f"golden file {str(path)!r}"
+    try:
+        doc = read_json(path, "golden file")
+    except CorruptFileError as exc:
+        raise CorruptGoldenError(f"{exc}{fix}") from None
+    if doc.get("schema") != GOLDEN_SCHEMA:
+        raise CorruptGoldenError(f"{where}: key 'schema' is {doc.get('schema')!r}; expected {GOLDEN_SCHEMA!r}{fix}")
+    for key in GOLDEN_KEYS:
+        if key not in doc:
+            raise CorruptGoldenError(f"{where}: key {key!r} is missing{fix}")
+    stats = doc["statistics"]
+    if not isinstance(stats, dict) or not stats:
+        raise CorruptGoldenError(f"{where}: key 'statistics' is not a non-empty object{fix}")
+
+    def number(key: str, entry: dict, field: str) -> float:
+        v = entry.get(field) if isinstance(entry, dict) else None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise CorruptGoldenError(f"{where}: key 'statistics.{key}.{field}' = {v!r} is not a finite number{fix}")
+        return float(v)
+
+    for key, entry in stats.items():
+        if not isinstance(entry, dict):
+            raise CorruptGoldenError(f"{where}: key 'statistics.{key}' is not an object{fix}")
+        if M.family(key) not in GUARD_LIMITS:
+            raise CorruptGoldenError(f"{where}: key 'statistics.{key}': family {M.family(key)!r} is not guarded; "
+                                     f"one of {tuple(GUARD_LIMITS)}{fix}")
+        value = number(key, entry, "value")
+        rtol, atol = number(key, entry, "rtol"), number(key, entry, "atol")
+        if rtol < 0 or atol < 0:
+            raise CorruptGoldenError(f"{where}: key 'statistics.{key}': rtol {rtol!r} and atol {atol!r} must be >= 0"
+                                     f"{fix}")
+        if not atol + rtol * abs(value) > 0:
+            raise CorruptGoldenError(f"{where}: key 'statistics.{key}': the tolerance atol + rtol |value| is 0; it "
+                                     f"must be > 0{fix}")
     return doc
 
 
@@ -240,6 +292,9 @@ class Deviation:
             return f"{self.key}: missing from the recomputed statistics (golden {self.golden:.6g})"
         if self.golden is None:
             return f"{self.key}: not in the golden file (now {self.value:.6g})"
+        if not all(math.isfinite(float(x)) for x in (self.value, self.golden, self.bound)):
+            return (f"{self.key}: {self.value:.6g}, golden {self.golden:.6g}, tolerance {self.bound:.4g}: not a "
+                    "finite comparison (a non-finite number fails)")
         return (f"{self.key}: {self.value:.6g}, golden {self.golden:.6g}, difference {self.difference:+.4g} "
                 f"exceeds the tolerance {self.bound:.4g}")
 
@@ -253,14 +308,14 @@ def check_against(stats: dict, golden: dict) -> list[Deviation]:
     gstats = golden["statistics"]
     for key, g in gstats.items():
         v = values.get(key)
-        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        if v is None:
             out.append(Deviation(key, None, g["value"], 0.0, None))
             continue
         diff = v - g["value"]
         if g.get("angle"):
             diff = (diff + math.pi) % (2 * math.pi) - math.pi
         bound = guard_bound(key, g)
-        if abs(diff) > bound:
+        if not M.within(v, g["value"], bound, angle=bool(g.get("angle"))):  # NaN anywhere fails
             out.append(Deviation(key, v, g["value"], bound, diff))
     for key in values:
         if key not in gstats:
