@@ -17,8 +17,11 @@ class LTCAOptionError(ThreeRingError):
 
 
 def _torques(text: str) -> list[float]:
+    if any(not v.strip() for v in text.split(",")):  # "1100,,550": an empty item is a typo, not nothing
+        raise argparse.ArgumentTypeError(f"{text!r} has an empty item; a comma-separated list of numbers (N m), "
+                                         "e.g. 550,1100")
     try:
-        values = [float(v) for v in text.split(",") if v.strip()]
+        values = [float(v) for v in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers (N m)") from None
     if not values or any(not math.isfinite(v) or v <= 0 for v in values):
@@ -195,8 +198,9 @@ def run(args: argparse.Namespace) -> int:
     summary = summarise(design, torques, n_positions=args.positions)
     if out is not None:
         with out:
-            out.write_text("ltca.json", json.dumps(summary, indent=2) + "\n")
-            _figures(design, torques, out, args.positions)
+            with out.transaction():
+                out.write_text("ltca.json", json.dumps(summary, indent=2) + "\n")
+                _figures(design, torques, out, args.positions)
     if args.json:
         print_json(summary["torques"] if len(torques) > 1 else summary["torques"][0] | {
             k: summary[k] for k in ("design", "positions", "wall_time_s", "single_pair")})

@@ -165,23 +165,24 @@ def _run(args, design, case_name, case, overrides, out, result_name) -> int:
                    sample_rate_hz=args.sample_rate, stiffness_model=args.stiffness_model,
                    damping_model=args.damping_model, ishikawa_scaling=args.ishikawa_scaling,
                    support_crank=args.support_crank, **overrides)
-    result_path = out.save(result_name, lambda p: save_result(ds, p))
-    if not args.no_figures:
-        t0 = float(ds.attrs["lumped_steady_start_s"])
-        for name, fig in (
-            ("fig11_displacement", plots.plot_displacements(ds)),
-            ("fig12_velocity", plots.plot_velocities(ds)),
-            ("fig13_phase", plots.plot_phase_diagrams(ds, t_start=t0)),
-            ("fig14_bearing_loads", plots.plot_bearing_loads(ds)),
-            ("mesh_force", plots.plot_mesh_forces(ds)),
-            ("output_motion", plots.plot_output_motion(ds)),
-        ):
-            out.save(f"{name}.png", lambda p, fig=fig: plots.save_figure(fig, p))
-        if args.support_crank == "free":
-            fig = plots.plot_support_crank(ds)
-            out.save("support_crank.png", lambda p: plots.save_figure(fig, p))
-        _mesh_stiffness_figure(design, ds, out, args.ishikawa_scaling)
-    out.prune()
+    with out.transaction():  # the files of this result move into place together
+        result_path = out.save(result_name, lambda p: save_result(ds, p))
+        if not args.no_figures:
+            t0 = float(ds.attrs["lumped_steady_start_s"])
+            for name, fig in (
+                ("fig11_displacement", plots.plot_displacements(ds)),
+                ("fig12_velocity", plots.plot_velocities(ds)),
+                ("fig13_phase", plots.plot_phase_diagrams(ds, t_start=t0)),
+                ("fig14_bearing_loads", plots.plot_bearing_loads(ds)),
+                ("mesh_force", plots.plot_mesh_forces(ds)),
+                ("output_motion", plots.plot_output_motion(ds)),
+            ):
+                out.save(f"{name}.png", lambda p, fig=fig: plots.save_figure(fig, p))
+            if args.support_crank == "free":
+                fig = plots.plot_support_crank(ds)
+                out.save("support_crank.png", lambda p: plots.save_figure(fig, p))
+            _mesh_stiffness_figure(design, ds, out, args.ishikawa_scaling)
+        out.prune()
     summary = solve.steady_summary(ds)
     summary.update(result_file=str(result_path), method=args.method, case=case_name, design=design.name,
                    stiffness_model=ds.attrs["lumped_stiffness_model"])

@@ -75,15 +75,16 @@ def run(args: argparse.Namespace) -> int:
         from reducer.gears import InternalPair
 
         with out:
-            out.write_text("modal.json", json.dumps({**data, "design": design.name,
-                                                     "support_crank": args.support_crank}, indent=2) + "\n")
-            pair = InternalPair.from_design(design)
-            scale = [1.0, 1.0, pair.base_radius1] + [1.0, 1.0, pair.base_radius2] * design.layout.n_plates
-            scale += [pair.centre_distance] * (args.support_crank == "free")  # phi_s times the eccentricity
-            fig = plots.plot_mode_shapes(
-                {"frequencies_hz": list(result.frequencies_hz), "shapes": result.shapes, "length_scale": scale,
-                 "dof_names": list(result.dof_names), "classes": list(result.classes)})
-            out.save("mode_shapes.png", lambda p: plots.save_figure(fig, p))
+            with out.transaction():
+                out.write_text("modal.json", json.dumps({**data, "design": design.name,
+                                                         "support_crank": args.support_crank}, indent=2) + "\n")
+                pair = InternalPair.from_design(design)
+                scale = [1.0, 1.0, pair.base_radius1] + [1.0, 1.0, pair.base_radius2] * design.layout.n_plates
+                scale += [pair.centre_distance] * (args.support_crank == "free")  # phi_s times the eccentricity
+                fig = plots.plot_mode_shapes(
+                    {"frequencies_hz": list(result.frequencies_hz), "shapes": result.shapes, "length_scale": scale,
+                     "dof_names": list(result.dof_names), "classes": list(result.classes)})
+                out.save("mode_shapes.png", lambda p: plots.save_figure(fig, p))
     if args.json:
         print_json(summary)
         return 0

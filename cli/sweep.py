@@ -75,10 +75,12 @@ def run(args: argparse.Namespace) -> int:
     solvers = S.parse_solvers(args.solvers)
     rpms = S.parse_values("--rpm", args.rpm, unit="r/min", positive=True, example="120,240,360")
     # MuJoCo's contact is calibrated at the load (the secant mesh stiffness): a zero load has none
+    # (and every MuJoCo contact is checked against the statics' mesh stiffness at the load): > 0 with mbsim,
+    # as --help says, whatever the contact
     calibrated = "mbsim" in solvers and contacts.entry(args.mbsim_contact).calibrated
-    torques = S.parse_values("--torque", args.torque, unit="N m", positive=calibrated, example="550,1100",
+    torques = S.parse_values("--torque", args.torque, unit="N m", positive="mbsim" in solvers, example="550,1100",
                              reason=(f"with mbsim's {args.mbsim_contact} contact: it is calibrated at the load"
-                                     if calibrated else ""))
+                                     if calibrated else "with mbsim" if "mbsim" in solvers else ""))
     spec = distributed.resolve(args.workers, args.scheduler)
     settle = check_settle(args)
     check_study_duration(args)

@@ -108,12 +108,13 @@ def _run(args, design, case_name, case, out, result_name, figures) -> int:
     ds = vp.run(design, case, case_name=case_name, progress=not args.json, prefetch=prefetch, **options)
     from reducer.results import save_result
 
-    result_path = out.save(result_name, lambda p: save_result(ds, p))
-    if figures:
-        from mbsim import plots  # matplotlib: only when figures are drawn
-    for name, fn in figures:
-        out.save(f"{name}.png", lambda p, fn=fn: plots.save_figure(getattr(plots, fn)(ds), p))
-    out.prune()
+    with out.transaction():  # the files of this result move into place together
+        result_path = out.save(result_name, lambda p: save_result(ds, p))
+        if figures:
+            from mbsim import plots  # matplotlib: only when figures are drawn
+        for name, fn in figures:
+            out.save(f"{name}.png", lambda p, fn=fn: plots.save_figure(getattr(plots, fn)(ds), p))
+        out.prune()
     from mbsim.convergence import mesh_dynamics
 
     summary = vp.steady_summary(ds)

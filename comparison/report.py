@@ -749,17 +749,18 @@ def write_report(out_dir, *, results: dict, design, case, case_name: str, static
         names += [f"csv/{column}.csv" for column in columns]  # column names come from comparison.columns
     for name in names:
         out.path(name)  # refuse a foreign file before anything is written
-    for _, key, png in pngs:
-        out.write_bytes(f"figures/{key}.png", png)
-    out.write_text("metrics.json", M.to_json(payload))
-    if csv:
-        from reducer.results import export_csv
+    with out.transaction():  # the files of this result move into place together
+        for _, key, png in pngs:
+            out.write_bytes(f"figures/{key}.png", png)
+        out.write_text("metrics.json", M.to_json(payload))
+        if csv:
+            from reducer.results import export_csv
 
-        for column, ds in columns.items():
-            out.save(f"csv/{column}.csv", lambda path, ds=ds: export_csv(ds, path))
-    md = render_markdown(comparison, meta=meta, figures=[(t, f"figures/{k}.png") for t, k, _ in pngs])
-    out.write_text("report.md", md)
-    out.write_text("report.html", render_html(comparison, meta=meta, figures=[(t, p) for t, _, p in pngs]))
-    out.prune()  # figures an earlier report of this folder had and this one has not
+            for column, ds in columns.items():
+                out.save(f"csv/{column}.csv", lambda path, ds=ds: export_csv(ds, path))
+        md = render_markdown(comparison, meta=meta, figures=[(t, f"figures/{k}.png") for t, k, _ in pngs])
+        out.write_text("report.md", md)
+        out.write_text("report.html", render_html(comparison, meta=meta, figures=[(t, p) for t, _, p in pngs]))
+        out.prune()  # figures an earlier report of this folder had and this one has not
     log.info("report written to %s", out.root)
     return out.root / "report.html"

@@ -30,6 +30,8 @@ import logging
 import math
 import os
 import re
+import shutil
+import signal
 import stat
 import tempfile
 from collections.abc import Iterator
@@ -252,6 +254,20 @@ def _size(n: float) -> str:
 
 MANIFEST = ".threering-manifest.json"
 MANIFEST_FORMAT = "threering-outputs/1"
+STAGING = ".threering-staging"  # OutputDir.transaction's staging folder, inside the output folder
+
+
+def _block_signals() -> set | None:
+    """Block SIGINT and SIGTERM in this thread (they stay pending); the previous mask, None where impossible."""
+    try:
+        return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - not POSIX
+        return None
+
+
+def _unblock_signals(previous) -> None:
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class OutputDir:
@@ -273,6 +289,10 @@ class OutputDir:
         self._fd: int | None = None
         self._created = False
         self._written: set[str] = set()
+        self._commit_record: dict[str, str] | None = None
+        self._staging_recorded = False
+        self._staged: dict[str, str] | None = None  # within transaction(): rel -> digest of the staged file
+        self._prune_on_commit = False
         if self.root.is_symlink() and not self.root.exists():
             raise OutputError(f"{self._where}: is a dangling symbolic link")
         if self.root.exists() and not self.root.is_dir():
@@ -296,6 +316,10 @@ class OutputDir:
             files, folders = doc.get("files", {}), doc.get("folders", {})
             if not isinstance(files, dict) or not isinstance(folders, dict):
                 raise CorruptFileError(f"output record {str(path)!r}: 'files'/'folders' are not objects")
+            commit = doc.get("commit")
+            self._commit_record = ({k: v for k, v in commit.items() if isinstance(k, str) and isinstance(v, str)}
+                                   if isinstance(commit, dict) else None)
+            self._staging_recorded = doc.get("staging") == STAGING
             return ({k: v for k, v in files.items() if isinstance(v, dict)},
                     {k: v for k, v in folders.items() if isinstance(v, dict)})
         except CorruptFileError as exc:
@@ -306,6 +330,10 @@ class OutputDir:
         doc = {"format": MANIFEST_FORMAT, "note": "files written by threering commands into this folder (do not "
                "edit: a file listed here may be replaced or removed by the command that wrote it)",
                "files": dict(sorted(self._files.items())), "folders": dict(sorted(self._folders.items()))}
+        if self._staging_recorded:
+            doc["staging"] = STAGING  # the staging folder is this record's own: a later run may remove it
+        if self._commit_record is not None:
+            doc["commit"] = dict(sorted(self._commit_record.items()))  # staged rel -> its digest, being moved
         write_text_atomic(self._manifest_path(), json.dumps(doc, indent=1) + "\n")
 
     # -- lock -----------------------------------------------------------------------------------------------
@@ -333,6 +361,7 @@ class OutputDir:
             raise
         self._fd = fd
         self._files, self._folders = self._read_manifest()  # as the previous holder of the lock left it
+        self._recover()
 
     def __del__(self) -> None:
         if getattr(self, "_fd", None) is not None:
@@ -386,12 +415,134 @@ class OutputDir:
                               f"(or was changed since); move it away or choose another folder")
         return path
 
+    # -- transactions: a result of several files, whole or not at all -----------------------------------------
+    def _staging(self) -> Path:
+        return self.root / STAGING
+
+    def _recover(self) -> None:
+        """After taking the lock: finish a commit that a killed process left (every staged file of the record
+        is complete: it is moved into place, so the folder holds the whole new result), then remove a staging
+        folder this record owns (a run stopped before its commit: its result was never in place)."""
+        staging = self._staging()
+        if self._commit_record is not None and staging.is_dir() and not staging.is_symlink():
+            for rel, digest in self._commit_record.items():
+                src = staging / rel
+                if is_regular_file(src) and file_digest(src) == digest:
+                    (self.root / rel).parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(src, self.root / rel)
+                    self._files[rel] = {"sha256": [digest], "command": self._files.get(rel, {}).get("command",
+                                                                                               self.command)}
+            log.warning("%s: finished moving the result that a stopped command had staged", self._where)
+        if self._commit_record is not None or self._staging_recorded:
+            self._commit_record = None
+            if self._staging_recorded and os.path.lexists(staging):
+                if staging.is_dir() and not staging.is_symlink():
+                    shutil.rmtree(staging)
+                else:
+                    staging.unlink()
+            self._staging_recorded = False
+            self._save_manifest()
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[OutputDir]:
+        """Within: every :meth:`atomic` write goes to the staging folder ``.threering-staging/`` inside this
+        folder; on leaving normally all of them are moved into place together (:meth:`_commit`), on an error
+        (an interrupt included) the staging folder is removed and the folder is as it was before. A reader
+        therefore finds the previous complete result or the new complete one, never parts of both."""
+        self.lock()
+        if self._staged is not None:
+            yield self  # nested: the outer transaction commits
+            return
+        staging = self._staging()
+        if os.path.lexists(staging):  # not ours (ours was removed by _recover): never deleted
+            raise OutputError(f"{self._where}: {STAGING!r} exists and was not made by threering here; move it away")
+        self._staging_recorded = True
+        self._save_manifest()  # recorded before it exists: a killed run's folder is known as ours
+        staging.mkdir()
+        self._staged = {}
+        try:
+            yield self
+            self._commit()
+        finally:
+            self._staged = None
+            self._prune_on_commit = False
+            with contextlib.suppress(OSError):
+                shutil.rmtree(staging)
+            if not os.path.lexists(staging):
+                self._staging_recorded = False
+                self._commit_record = None
+                with contextlib.suppress(OSError):
+                    self._save_manifest()
+
+    def _commit(self) -> None:
+        """Move the staged files into place together. The target folders are made and checked first; while the
+        files move, SIGINT and SIGTERM wait (blocked, delivered after); an error while moving puts back the files
+        already moved (their previous versions were kept as hard links), so the folder holds the old result."""
+        staged = dict(self._staged or {})
+        staging = self._staging()
+        for rel in staged:
+            parent = (self.root / rel).parent
+            self.path(rel)  # still ours (or absent), its parents plain folders
+            parent.mkdir(parents=True, exist_ok=True)
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise OutputError(f"{self._where}: cannot write into {str(parent)!r} (permission denied); nothing of "
+                                  "this run was put in place, the previous result is as it was")
+        for rel, digest in staged.items():  # the record knows either version of each file while they move
+            old = self._files.get(rel, {}).get("sha256", []) if os.path.lexists(self.root / rel) else []
+            self._files[rel] = {"sha256": [*old[-1:], digest], "command": self.command}
+        self._commit_record = staged
+        self._save_manifest()
+        blocked = _block_signals()
+        moved: list[tuple[str, Path | None]] = []
+        try:
+            for rel in staged:
+                target, keep = self.root / rel, staging / ".old" / rel
+                if os.path.lexists(target):
+                    keep.parent.mkdir(parents=True, exist_ok=True)
+                    try:
+                        os.link(target, keep, follow_symlinks=False)
+                    except OSError:  # a file system without hard links
+                        shutil.copy2(target, keep)
+                else:
+                    keep = None
+                os.replace(staging / rel, target)
+                moved.append((rel, keep))
+        except BaseException:
+            for rel, keep in reversed(moved):
+                with contextlib.suppress(OSError):
+                    if keep is not None:
+                        os.replace(keep, self.root / rel)
+                    else:
+                        os.unlink(self.root / rel)
+            for rel in staged:  # the record as before this commit (both digests kept where the file was there)
+                if not os.path.lexists(self.root / rel):
+                    self._files.pop(rel, None)
+            self._commit_record = None
+            raise
+        finally:
+            _unblock_signals(blocked)
+        for rel, digest in staged.items():
+            self._files[rel] = {"sha256": [digest], "command": self.command}
+            self._written.add(rel)
+        self._commit_record = None
+        self._save_manifest()
+        if self._prune_on_commit:
+            self._staged = None
+            self.prune()
+
     @contextlib.contextmanager
     def atomic(self, rel: str) -> Iterator[Path]:
-        """Write output ``rel`` through a temporary file (:func:`atomic_path`) and record it."""
+        """Write output ``rel`` through a temporary file (:func:`atomic_path`) and record it; within
+        :meth:`transaction` into the staging folder (recorded when the transaction commits)."""
         self.lock()
         path = self.path(rel)
         rel = Path(rel).as_posix()
+        if self._staged is not None:
+            staged = self._staging() / rel
+            with atomic_path(staged) as tmp:
+                yield tmp
+            self._staged[rel] = file_digest(staged)
+            return
         with atomic_path(path) as tmp:
             yield tmp
             if not self._in_owned_folder(rel):
@@ -444,6 +595,9 @@ class OutputDir:
     def prune(self) -> list[Path]:
         """Remove the files this command recorded in an earlier run but did not write in this one (stale
         figures), each only when it still holds what was written; returns the removed paths."""
+        if self._staged is not None:  # within a transaction: after its files are in place
+            self._prune_on_commit = True
+            return []
         removed = []
         for rel, entry in list(self._files.items()):
             if rel in self._written or entry.get("command") != self.command:

@@ -29,6 +29,7 @@ import os
 import re
 import signal
 import socket
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
@@ -145,8 +146,14 @@ def open_client(spec: ClusterSpec) -> Iterator[object]:
         yield client
     finally:  # the futures are cancelled by gather() on its way out; closing releases the rest
         if client is not None:
+            lost = getattr(client, "status", "running") != "running"
+            client_log = logging.getLogger("distributed.client")
+            client_level = client_log.level
+            if lost and not logging.getLogger().isEnabledFor(logging.INFO):  # the study's own line says it
+                client_log.setLevel(logging.CRITICAL + 1)
             with contextlib.suppress(Exception):
-                client.close()
+                client.close(timeout=2 if lost else None)
+            client_log.setLevel(client_level)
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close()
@@ -191,37 +198,101 @@ def wait_for_workers(client, spec: ClusterSpec, timeout_s: float = 60.0) -> int:
     return worker_count(client)
 
 
+# A study that can no longer progress ends with one line: no worker for this long, or the scheduler gone
+# (docs/reliability.md). The client polls every POLL_S seconds while it waits for results.
+NO_WORKER_TIMEOUT_S = 60.0
+POLL_S = 0.5
+
+
+class StudyStalled(SolverError):
+    """The study cannot progress: no worker for :data:`NO_WORKER_TIMEOUT_S`, or the scheduler is gone."""
+
+
+def _comm_errors() -> tuple[type[BaseException], ...]:
+    import asyncio
+
+    from distributed.comm.core import CommClosedError
+
+    return (OSError, CommClosedError, asyncio.CancelledError, TimeoutError, asyncio.TimeoutError)
+
+
+def _scheduler_gone(client, address: str) -> StudyStalled:
+    return StudyStalled(f"the Dask scheduler {address} is gone (its connection closed); the study cannot go on")
+
+
+def live_workers(client, address: str) -> int:
+    """Workers the scheduler has now (a round trip); :class:`StudyStalled` when the scheduler is gone."""
+    # "connecting" after running: the client lost the scheduler and tries to reconnect; a scheduler that comes
+    # back knows none of this study's tasks, so the study ends now rather than after the reconnect timeout
+    if getattr(client, "status", "running") not in ("running", "newly-created"):
+        raise _scheduler_gone(client, address)
+    try:
+        return len(client.nthreads())
+    except _comm_errors():
+        raise _scheduler_gone(client, address) from None
+
+
 def gather(client, futures: Sequence[object], *, labels: Sequence[str] | None = None,
-           on_done: Callable[[int, object], Sequence[object] | None] | None = None) -> list[object]:
+           on_done: Callable[[int, object], Sequence[object] | None] | None = None,
+           no_worker_timeout_s: float | None = None) -> list[object]:
     """Results of ``futures`` (of ``client``) in their order, collected as they finish.
 
     ``on_done(index, result)`` runs in the client as each finishes (progress, writing the cache) and may return
     new futures, which are waited for too (appended, in the order returned). The first task that fails stops
     everything: the others are cancelled and its exception is raised again, its message prefixed with its label
     (``labels[index]``) when the message does not begin with it already.
+
+    A study that can no longer progress raises :class:`StudyStalled` (one line, no Dask traceback): the
+    scheduler has had no worker for ``no_worker_timeout_s`` (default :data:`NO_WORKER_TIMEOUT_S`), or the
+    scheduler is gone (its connection closed: checked every :data:`POLL_S` s, and whenever a task is cancelled).
     """
     from distributed import as_completed
 
+    timeout = NO_WORKER_TIMEOUT_S if no_worker_timeout_s is None else float(no_worker_timeout_s)
+    address = getattr(getattr(client, "scheduler", None), "address", None) or "of this study"
     futures = list(futures)
     labels = list(labels) if labels is not None else [f"task {j}" for j in range(len(futures))]
     index = {f.key: j for j, f in enumerate(futures)}
     results: dict[int, object] = {}
     pending = as_completed(futures, with_results=False, loop=client.loop)
+    no_worker_since: float | None = None
+    last_check = time.monotonic()
     try:
-        for fut in pending:
-            j = index[fut.key]
-            if fut.status == "error":
-                exc = fut.exception()
-                raise _labelled(exc, labels[j]) from None
-            if fut.status == "cancelled":
-                raise SolverError(f"{labels[j]}: the task was cancelled (a worker died or left the cluster)")
-            results[j] = fut.result()
-            more = on_done(j, results[j]) if on_done is not None else None
-            for new, label in more or ():
-                index[new.key] = len(futures)
-                futures.append(new)
-                labels.append(label)
-                pending.add(new)
+        while not pending.is_empty():
+            batch = pending.next_batch(block=False) if pending.has_ready() else []
+            if not batch:
+                time.sleep(0.05)
+                if time.monotonic() - last_check < POLL_S:
+                    continue
+                last_check = time.monotonic()
+                if live_workers(client, address) == 0:
+                    no_worker_since = no_worker_since or time.monotonic()
+                    if time.monotonic() - no_worker_since >= timeout:
+                        raise StudyStalled(f"no Dask worker for {timeout:g} s on scheduler {address} (every worker "
+                                           "died or left); the study cannot go on")
+                else:
+                    no_worker_since = None
+                continue
+            for fut in batch:
+                j = index[fut.key]
+                if fut.status == "error":
+                    exc = fut.exception()
+                    if isinstance(exc, _comm_errors()):
+                        live_workers(client, address)  # a scheduler gone is said as that
+                    raise _labelled(exc, labels[j]) from None
+                if fut.status == "cancelled":
+                    live_workers(client, address)  # raises when the scheduler is gone: not a worker's fault
+                    raise SolverError(f"{labels[j]}: the task was cancelled (a worker died or left the cluster)")
+                try:
+                    results[j] = fut.result()
+                except _comm_errors():
+                    raise _scheduler_gone(client, address) from None
+                more = on_done(j, results[j]) if on_done is not None else None
+                for new, label in more or ():
+                    index[new.key] = len(futures)
+                    futures.append(new)
+                    labels.append(label)
+                    pending.add(new)
     except BaseException:
         with contextlib.suppress(Exception):
             client.cancel(futures, force=True)

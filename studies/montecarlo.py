@@ -630,23 +630,27 @@ def write_outputs(out, rows, columns: Sequence[tuple[str, str]], *, doc: dict, v
                                  arrays=arrays)
     for name in output_names():
         out.path(name)  # refuse a foreign file before anything is written
-    paths: dict[str, object] = {}
-    for name, fig in ((FIGURES[0], plot_histograms(rows, nominal=nominal, bearings=bearings)),
-                      (FIGURES[1], plot_scatter(rows, varies, nominal=nominal))):
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=100)
-        plt.close(fig)
-        paths[name] = out.write_bytes(name, buf.getvalue())
-    names = [c for c, _ in columns]
-    paths["montecarlo.csv"] = out.write_text("montecarlo.csv", csv_text(rows, names))
-    ds = table_dataset(rows, columns, attrs={"schema": SCHEMA_VERSION, "design": doc["design"],
-                                             "seed": doc["seed"], "vary": doc["vary"]}, arrays=arrays)
-    paths["montecarlo.nc"] = out.save("montecarlo.nc",
-                                      lambda tmp: ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT"))
-    pct = doc["percentiles"]
-    head = ["statistic", *[f"p{q}" for q in PERCENTILES], "mean", "std", "min", "max"]
-    lines = [head] + [[c, *[repr(pct[c][h]) for h in head[1:]]] for c in pct]
-    paths["percentiles.csv"] = out.write_text("percentiles.csv", "".join(",".join(line) + "\n" for line in lines))
-    doc = {**doc, "files": {k: str(v) for k, v in {**paths, "montecarlo.json": out.root / "montecarlo.json"}.items()}}
-    paths["montecarlo.json"] = out.write_text("montecarlo.json", json.dumps(json_safe(doc), indent=2) + "\n")
+    with out.transaction():  # the files of this result move into place together
+        paths: dict[str, object] = {}
+        for name, fig in ((FIGURES[0], plot_histograms(rows, nominal=nominal, bearings=bearings)),
+                          (FIGURES[1], plot_scatter(rows, varies, nominal=nominal))):
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=100)
+            plt.close(fig)
+            paths[name] = out.write_bytes(name, buf.getvalue())
+        names = [c for c, _ in columns]
+        paths["montecarlo.csv"] = out.write_text("montecarlo.csv", csv_text(rows, names))
+        # the seed as decimal text: netCDF-3 attributes hold at most 32-bit integers, and numpy takes any
+        # non-negative integer as a seed (int(ds.attrs["seed"]) gives it back exactly)
+        ds = table_dataset(rows, columns, attrs={"schema": SCHEMA_VERSION, "design": doc["design"],
+                                                 "seed": str(int(doc["seed"])), "vary": doc["vary"]}, arrays=arrays)
+        paths["montecarlo.nc"] = out.save("montecarlo.nc",
+                                          lambda tmp: ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT"))
+        pct = doc["percentiles"]
+        head = ["statistic", *[f"p{q}" for q in PERCENTILES], "mean", "std", "min", "max"]
+        lines = [head] + [[c, *[repr(pct[c][h]) for h in head[1:]]] for c in pct]
+        paths["percentiles.csv"] = out.write_text("percentiles.csv", "".join(",".join(line) + "\n" for line in lines))
+        files = {**paths, "montecarlo.json": out.root / "montecarlo.json"}
+        doc = {**doc, "files": {k: str(v) for k, v in files.items()}}
+        paths["montecarlo.json"] = out.write_text("montecarlo.json", json.dumps(json_safe(doc), indent=2) + "\n")
     return paths

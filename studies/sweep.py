@@ -429,16 +429,17 @@ def write_outputs(out, rows, *, design, meta: dict, runs: list[dict]) -> dict[st
             return write_outputs(od, rows, design=design, meta=meta, runs=runs)
     for name in output_names():
         out.path(name)  # refuse a foreign file before anything is written
-    paths = {}
-    for name, fn in zip(FIGURES, (plot_mean_force, plot_force_rms, plot_output_ripple), strict=True):
-        fig = fn(rows)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=100)
-        plt.close(fig)
-        paths[name] = out.write_bytes(name, buf.getvalue())
-    paths["sweep.csv"] = out.write_text("sweep.csv", csv_text(rows, [c for c, _ in columns(design)]))
-    doc = sweep_document(rows, design=design, meta=meta, runs=runs)
-    paths["sweep.json"] = out.write_text("sweep.json", json.dumps(doc, indent=2) + "\n")
+    with out.transaction():  # the files of this result move into place together
+        paths = {}
+        for name, fn in zip(FIGURES, (plot_mean_force, plot_force_rms, plot_output_ripple), strict=True):
+            fig = fn(rows)
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=100)
+            plt.close(fig)
+            paths[name] = out.write_bytes(name, buf.getvalue())
+        paths["sweep.csv"] = out.write_text("sweep.csv", csv_text(rows, [c for c, _ in columns(design)]))
+        doc = sweep_document(rows, design=design, meta=meta, runs=runs)
+        paths["sweep.json"] = out.write_text("sweep.json", json.dumps(doc, indent=2) + "\n")
     return paths
 
 
