@@ -94,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from reducer.errors import DesignError
     from studies import montecarlo as M
     from studies import sweep as S
+    from studies.montecarlo import check_study_size, require_crank_revolution
 
     # everything is checked before anything runs
     _check_int("--samples", args.samples, 1)
@@ -104,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
                           f"--solvers {args.solvers}; it sets the lumped solver's mesh stiffness model")
     settle = check_settle(args)
     check_study_duration(args)
+    check_study_size(args.samples, len(args.vary))
     design, case_name, base = resolve_case(argparse.Namespace(design=args.design, case=args.case, rpm=args.rpm,
                                                               torque=args.torque, duration=args.duration))
     with open(design.path, "rb") as fh:
@@ -118,17 +120,22 @@ def run(args: argparse.Namespace) -> int:
         pt = S.Point(c.input_speed_rad_per_s, c.load_torque_N_m, c.input_speed_rad_per_s * 60 / (2 * math.pi))
         return S.point_case(c, pt, settle_s=settle, duration_s=args.duration)
 
+    require_crank_revolution(args, case_of(design), settle)  # a dry run of the window: before the nominal run
     values = M.draw(varies, args.samples, args.seed)
-    designs = []
-    for j in range(args.samples):
+
+    def sample(j: int):
+        """Sample ``j``'s (design, case), built and checked by the loader (a bad drawn value named)."""
         drawn = {v.field: values[k][j] for k, v in enumerate(varies)}
         try:
             d = M.sample_design(data, drawn)
-            designs.append((d, case_of(d)))
+            return d, case_of(d)
         except DesignError as exc:
             told = ", ".join(f"{f.name} = {M.table_value(f, x):.6g}" + (" (F_p)" if f.whole_list else "")
                              for f, x in drawn.items())
             raise DesignError(f"sample {j} ({told}): {exc}") from None
+
+    for j in range(args.samples):  # every sample checked before any work; none kept (memory: one at a time)
+        sample(j)
     options = S.solver_options(args.solvers)
     if args.lumped_stiffness_model is not None:
         options["stiffness_model"] = args.lumped_stiffness_model
@@ -140,48 +147,79 @@ def run(args: argparse.Namespace) -> int:
         for name in M.output_names():
             out_dir.path(name)  # a foreign file of an output's name is refused before the study, not after
         cache_dir = None if args.no_cache else out_dir.owned_folder("cache")
-        return _study(args, M, design, case_name, case_of, designs, options, settle, spec, varies, values, out,
+        return _study(args, M, design, case_name, case_of, sample, options, settle, spec, varies, values, out,
                       out_dir, cache_dir)
 
 
-def _study(args, M, design, case_name, case_of, designs, options, settle, spec, varies, values, out, out_dir,
+def _study(args, M, design, case_name, case_of, sample, options, settle, spec, varies, values, out, out_dir,
            cache_dir) -> int:
     from tqdm import tqdm
 
     from studies import orchestrate
 
     runs = ((args.solvers, tuple(sorted(options.items()))),)
-    tasks = [M.SampleTask(index=j - 1, design=d, case_name=case_name, case=c, runs=runs, settle_s=settle)
-             for j, (d, c) in enumerate([(design, case_of(design)), *designs])]
+    nominal_task = M.SampleTask(index=-1, design=design, case_name=case_name, case=case_of(design), runs=runs,
+                                settle_s=settle)
+    journal = M.Journal.open(out_dir, M.study_key(design, nominal_task, varies, samples=args.samples,
+                                                  seed=args.seed))
+    kept = journal.done()  # sample index (-1: the nominal run) -> SampleResult of an earlier, stopped run
+    todo = [j for j in range(-1, args.samples) if j not in kept]
     t0 = time.perf_counter()
     print(f"threering montecarlo: {args.samples} sample(s) + the nominal run, {args.solvers}, on a "
-          f"{spec.describe()}, output in {out}", file=sys.stderr)
+          f"{spec.describe()}, output in {out}"
+          + (f"; resuming: {len(kept)} run(s) kept from a stopped study" if kept else ""), file=sys.stderr)
+
+    def task(j: int):
+        if j < 0:
+            return nominal_task
+        d, c = sample(j)
+        return M.SampleTask(index=j, design=d, case_name=case_name, case=c, runs=runs, settle_s=settle)
+
+    def stopped(reason: str, code: int) -> int:
+        n = len(journal.done())
+        print(f"threering montecarlo: {reason}; {n} of {args.samples + 1} run(s) kept in "
+              f"{journal.path}: rerun the same command to resume (no table written)", file=sys.stderr)
+        return code
+
     try:
         with distributed.interruptible(), distributed.open_client(spec) as client:
             workers = distributed.wait_for_workers(client, spec)
             started = time.perf_counter() - t0
-            with tqdm(total=len(tasks), unit="sample", desc="montecarlo", file=sys.stderr) as bar:
-                results = orchestrate.run_tasks(tasks, M.run_sample, client=client, cache_dir=cache_dir,
-                                                on_done=lambda _result: bar.update(1))
+            chunk = max(8, 4 * workers)  # tasks in flight at once: the client's memory does not grow with --samples
+            with tqdm(total=args.samples + 1, initial=len(kept), unit="sample", desc="montecarlo",
+                      file=sys.stderr) as bar:
+                def done(result) -> None:
+                    journal.append(result)  # on disk as it finishes: a stopped study keeps it
+                    bar.update(1)
+
+                for k in range(0, len(todo), chunk):
+                    orchestrate.run_tasks([task(j) for j in todo[k:k + chunk]], M.run_sample, client=client,
+                                          cache_dir=cache_dir, on_done=done)
             tasks_wall = time.perf_counter() - t0 - started
     except distributed.Interrupted as exc:
-        print(f"threering montecarlo: interrupted by {exc}: tasks cancelled, cluster closed, no table written",
-              file=sys.stderr)
-        return exc.exit_code
+        return stopped(f"interrupted by {exc}: tasks cancelled, cluster closed", exc.exit_code)
+    except distributed.StudyStalled as exc:
+        return stopped(str(exc), 2)
+    finally:
+        journal.close()
     wall = time.perf_counter() - t0
-    nominal, samples = results[0], results[1:]
+    results = journal.done()
+    nominal, samples = results[-1], [results[j] for j in range(args.samples)]
     columns, rows = M.study_table(design, varies, values, samples, bearings=nominal.bearings)
     pct = M.percentiles(rows, [c for c, _ in columns if c != "sample"])
-    cached = sum(1 for r in results if r.from_cache)
-    doc = M.study_document(design, case_name, tasks[0].case, varies, options, solver=args.solvers,
+    cached = sum(1 for r in results.values() if r.from_cache)
+    doc = M.study_document(design, case_name, nominal_task.case, varies, options, solver=args.solvers,
                            samples=args.samples, seed=args.seed, spec=spec, workers=workers, wall=wall, pct=pct,
                            nominal=nominal.stats, columns=columns, cached=cached, computed=len(results) - cached)
+    doc["runs_resumed"] = len(kept)  # finished by an earlier, stopped run of this study (its journal)
     doc["cluster_start_s"] = started  # a local cluster's start (or the connection to a scheduler)
     doc["tasks_wall_s"] = tasks_wall  # from the first submission to the last result
-    doc["solver_wall_time_s_sum"] = float(sum(r.solver_wall_time_s for r in results if not r.from_cache))
+    doc["solver_wall_time_s_sum"] = float(sum(r.solver_wall_time_s for r in results.values() if not r.from_cache
+                                              and math.isfinite(r.solver_wall_time_s)))
     arrays = M.drawn_lists(varies, values)
     paths = M.write_outputs(out_dir, rows, columns, doc=doc, varies=varies, nominal=nominal.stats,
                             bearings=nominal.bearings, arrays=arrays)
+    journal.remove()  # the table is in place: the journal of this study is done
     doc["files"] = {k: str(v) for k, v in paths.items()}
     if args.json:
         print_json({k: v for k, v in doc.items() if k not in ("columns", "percentiles")})

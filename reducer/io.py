@@ -592,6 +592,16 @@ class OutputDir:
         path.mkdir(parents=True, exist_ok=True)
         return path
 
+    def release_folder(self, rel: str) -> None:
+        """Give up sub-folder ``rel`` claimed by :meth:`owned_folder`: removed when empty, forgotten by the record."""
+        rel = self._check_rel(rel)
+        if rel in self._folders:
+            with contextlib.suppress(OSError):
+                (self.root / rel).rmdir()
+            if not os.path.lexists(self.root / rel):
+                del self._folders[rel]
+                self._save_manifest()
+
     def prune(self) -> list[Path]:
         """Remove the files this command recorded in an earlier run but did not write in this one (stale
         figures), each only when it still holds what was written; returns the removed paths."""

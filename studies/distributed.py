@@ -68,6 +68,20 @@ def add_options(parser, *, jobs_alias: bool = False) -> None:
                    f"scheduler`) instead of a local cluster; default: ${ENV_SCHEDULER} when set. docs/distributed.md")
 
 
+# The memory of one local worker process with a solver loaded and a sample run (numba, xarray, MuJoCo imported):
+# measured RSS of a worker after a lumped sample, rounded up (docs/reliability.md).
+WORKER_MEMORY_BYTES = 1 << 30
+
+
+def max_local_workers() -> int:
+    """Worker processes this machine allows: one per core, and no more than half its memory holds."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        total = 8 << 30
+    return max(1, min(os.cpu_count() or 1, int(0.5 * total // WORKER_MEMORY_BYTES)))
+
+
 @dataclass(frozen=True)
 class ClusterSpec:
     """Where tasks run: ``scheduler`` (an address) or a local cluster of ``workers`` processes."""
@@ -88,6 +102,11 @@ def resolve(workers: object = None, scheduler: str | None = None, *, environ=Non
     environ = os.environ if environ is None else environ
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise DesignError(f"--workers: {workers!r} is not allowed; an integer >= 1")
+    if workers is not None and workers > max_local_workers():
+        cores = os.cpu_count() or 1
+        raise DesignError(f"--workers: {workers} is not allowed; this machine allows at most {max_local_workers()} "
+                          f"local worker process(es) (one per core, {cores} core(s), and "
+                          f"{WORKER_MEMORY_BYTES / 2**30:.3g} GiB of memory each); more would only compete for them")
     option = "--scheduler"
     if scheduler is None and workers is None and environ.get(ENV_SCHEDULER, "").strip():
         scheduler, option = environ[ENV_SCHEDULER].strip(), ENV_SCHEDULER

@@ -40,6 +40,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import os
 import re
 import typing
 from collections.abc import Sequence
@@ -388,6 +389,148 @@ def sample_statistics(ds, design, *, settle_s: float) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------------------------------------------
+# Checks before any work: the window, the size of the study
+# ---------------------------------------------------------------------------------------------------------------
+
+# The client's memory per sample: the drawn values, the finished sample's statistics read back from the journal
+# (a SampleResult of ~30 floats), its table row and its share of the percentiles and the netCDF table. Measured
+# with tracemalloc over 20 000 synthetic samples of the shipped design (tests/studies/test_montecarlo_reliability.py
+# holds the estimate above the measurement); the study is refused when the estimate exceeds half the machine's memory.
+CLIENT_BYTES_PER_SAMPLE = 16 * 1024
+
+
+def require_crank_revolution(args, case, settle_s: float) -> None:
+    """Refuse, before any run, a duration whose steady window holds no whole crank revolution (a dry run of
+    :func:`comparison.metrics.steady_window`: the input crank turns at the case's speed after its ramp, and the
+    window starts at ramp + settle); :func:`sample_statistics` would refuse every run after it ran."""
+    from reducer.steady import CRANK_REVOLUTIONS, whole_periods
+    from reducer.units import rad_per_s_to_rpm
+
+    start = case.ramp_time_s + settle_s
+    span = case.input_speed_rad_per_s * (case.duration_s - start)
+    from_design = getattr(args, "duration", None) is None
+    if span > 0 and whole_periods(span * (1 - 1e-6), 1)[0] == CRANK_REVOLUTIONS:
+        return
+    need = start + 2 * math.pi / case.input_speed_rad_per_s
+    source = "the duration" if from_design else f"--duration {args.duration:g} s"
+    raise DesignError(f"{source}: the steady window {start:.4g}-{case.duration_s:.4g} s (after the ramp of "
+                      f"{case.ramp_time_s:.4g} s and --settle {settle_s:g} s) holds no whole crank revolution at "
+                      f"{rad_per_s_to_rpm(case.input_speed_rad_per_s):g} r/min; the load-sharing factor and the side "
+                      f"bands need one: --duration >= {need * 1.01:.4g} s")
+
+
+def check_study_size(samples: int, fields: int) -> None:
+    """Refuse (one line) a study whose client would need more than half the machine's memory
+    (:data:`CLIENT_BYTES_PER_SAMPLE` per sample, more with many varied fields)."""
+    from reducer.io import _size
+
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        total = 8 << 30
+    per = CLIENT_BYTES_PER_SAMPLE + 64 * max(fields, 1)
+    need = samples * per
+    if need > 0.5 * total:
+        limit = int(0.5 * total // per)
+        raise DesignError(f"--samples {samples}: not allowed; the study would need about {_size(need)} of memory "
+                          f"in this process ({_size(per)} per sample) and this machine has {_size(total)} (at most "
+                          f"half may be used): at most {limit} samples; split the study over several seeds")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The journal: finished samples on disk as they finish, a stopped study resumed
+# ---------------------------------------------------------------------------------------------------------------
+
+JOURNAL_FOLDER = "resume"
+
+
+def study_key(design, nominal_task, varies: Sequence[Vary], *, samples: int, seed: int) -> str:
+    """A digest of everything a study's table depends on: the design data, the case, the runs and their code,
+    the settling time, the varied fields and distributions, the sample count and the seed."""
+    import hashlib
+
+    from reducer.digest import design_hash
+    from studies.cache import code_hash
+
+    ident = {"design": design_hash(design), "case": repr(nominal_task.case), "runs": repr(nominal_task.runs),
+             "settle": repr(nominal_task.settle_s), "samples": int(samples), "seed": str(int(seed)),
+             "vary": [[v.field.name, v.dist.text, v.dist.kind, repr(v.dist.a), repr(v.dist.b), v.dist.grade]
+                      for v in varies],
+             "code": {s: code_hash(s, design) for s, _ in nominal_task.runs}}
+    return hashlib.sha256(repr(sorted(ident.items())).encode()).hexdigest()[:24]
+
+
+class Journal:
+    """``OUT/resume/montecarlo-<study key>.jsonl``: one line per finished run (the nominal run is index -1), written
+    and flushed to disk as each finishes, each line carrying a digest of itself. A rerun of the same study
+    (:func:`study_key`) reads the intact lines back and runs only the rest; a torn last line (a kill during the
+    write) is skipped. The journal is removed once the study's files are in place."""
+
+    def __init__(self, out, path):
+        self.out, self.path = out, path
+        self._done: dict[int, SampleResult] = {}
+        self._fh = None
+
+    @classmethod
+    def open(cls, out, key: str) -> Journal:
+        import json
+        import logging
+        from hashlib import sha256
+
+        folder = out.owned_folder(JOURNAL_FOLDER)
+        j = cls(out, folder / f"montecarlo-{key}.jsonl")
+        torn = 0
+        if j.path.is_file() and not j.path.is_symlink():
+            for line in j.path.read_bytes().splitlines():
+                try:
+                    rec = json.loads(line)
+                    body = rec.pop("sha256")
+                    if body != sha256(json.dumps(rec, sort_keys=True).encode()).hexdigest():
+                        raise ValueError("digest")
+                    j._done[int(rec["index"])] = SampleResult(
+                        index=int(rec["index"]), stats={k: float(v) for k, v in rec["stats"].items()},
+                        from_cache=bool(rec["from_cache"]), solver_wall_time_s=float(rec["solver_wall_time_s"]),
+                        bearings=[str(b) for b in rec["bearings"]])
+                except (ValueError, KeyError, TypeError, AttributeError):
+                    torn += 1
+            if torn:
+                logging.getLogger(__name__).warning("%s: %d damaged line(s) skipped (those runs are run again)",
+                                                    j.path, torn)
+        for stale in folder.glob("montecarlo-*.jsonl"):  # the journal of another study in this folder: ours, stale
+            if stale != j.path and stale.is_file() and not stale.is_symlink():
+                stale.unlink()
+        return j
+
+    def done(self) -> dict[int, SampleResult]:
+        return dict(self._done)
+
+    def append(self, result: SampleResult) -> None:
+        import json
+        from hashlib import sha256
+
+        rec = {"index": int(result.index), "stats": result.stats, "from_cache": bool(result.from_cache),
+               "solver_wall_time_s": float(result.solver_wall_time_s), "bearings": list(result.bearings)}
+        rec["sha256"] = sha256(json.dumps(rec, sort_keys=True).encode()).hexdigest()
+        if self._fh is None:
+            self._fh = open(self.path, "ab")  # noqa: SIM115 - held open while the study runs, closed by close()
+        self._fh.write(json.dumps(rec, sort_keys=True).encode() + b"\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._done[int(result.index)] = dataclasses.replace(result, new={})
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def remove(self) -> None:
+        self.close()
+        if self.path.is_file():
+            self.path.unlink()
+        self.out.release_folder(JOURNAL_FOLDER)
+
+
+# ---------------------------------------------------------------------------------------------------------------
 # Tasks
 # ---------------------------------------------------------------------------------------------------------------
 
@@ -430,6 +573,12 @@ def run_sample(task: SampleTask, cached: dict | None = None, expected_code: dict
             ds = solver_function(solver)(task.design, task.case, case_name=task.case_name, progress=False,
                                          **dict(options))
         stats = sample_statistics(ds, task.design, settle_s=task.settle_s)
+        from comparison.metrics import non_finite
+
+        bad = non_finite(stats)  # the shared finite check: a NaN statistic would drop out of the percentiles
+        if bad:
+            raise SolverError(f"statistic {bad[0]} = {stats[bad[0]]!r} is not a finite number"
+                              + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""))
     except ThreeRingError as exc:
         raise type(exc)(f"{task.label}: {exc}") from None
     bearings = [str(v) for v in ds["bearing"].values] if "bearing" in ds.coords else []
