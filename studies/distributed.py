@@ -274,6 +274,17 @@ def gather(client, futures: Sequence[object], *, labels: Sequence[str] | None = 
     index = {f.key: j for j, f in enumerate(futures)}
     results: dict[int, object] = {}
     pending = as_completed(futures, with_results=False, loop=client.loop)
+
+    def progress_check(since: float | None) -> float | None:
+        """StudyStalled when the scheduler is gone or has had no worker for ``timeout`` s; the new 'since'."""
+        if live_workers(client, address) > 0:
+            return None
+        since = since or time.monotonic()
+        if time.monotonic() - since >= timeout:
+            raise StudyStalled(f"no Dask worker for {timeout:g} s on scheduler {address} (every worker died or "
+                               "left); the study cannot go on")
+        return since
+
     no_worker_since: float | None = None
     last_check = time.monotonic()
     try:
@@ -281,16 +292,9 @@ def gather(client, futures: Sequence[object], *, labels: Sequence[str] | None = 
             batch = pending.next_batch(block=False) if pending.has_ready() else []
             if not batch:
                 time.sleep(0.05)
-                if time.monotonic() - last_check < POLL_S:
-                    continue
-                last_check = time.monotonic()
-                if live_workers(client, address) == 0:
-                    no_worker_since = no_worker_since or time.monotonic()
-                    if time.monotonic() - no_worker_since >= timeout:
-                        raise StudyStalled(f"no Dask worker for {timeout:g} s on scheduler {address} (every worker "
-                                           "died or left); the study cannot go on")
-                else:
-                    no_worker_since = None
+                if time.monotonic() - last_check >= POLL_S:
+                    last_check = time.monotonic()
+                    no_worker_since = progress_check(no_worker_since)
                 continue
             for fut in batch:
                 j = index[fut.key]
@@ -302,10 +306,15 @@ def gather(client, futures: Sequence[object], *, labels: Sequence[str] | None = 
                 if fut.status == "cancelled":
                     live_workers(client, address)  # raises when the scheduler is gone: not a worker's fault
                     raise SolverError(f"{labels[j]}: the task was cancelled (a worker died or left the cluster)")
-                try:
-                    results[j] = fut.result()
-                except _comm_errors():
-                    raise _scheduler_gone(client, address) from None
+                while True:  # a result held by a worker that dies meanwhile is computed again: wait, checking
+                    try:
+                        results[j] = fut.result(timeout=POLL_S)
+                        break
+                    except TimeoutError:
+                        no_worker_since = progress_check(no_worker_since)
+                    except _comm_errors():
+                        live_workers(client, address)
+                        raise _scheduler_gone(client, address) from None
                 more = on_done(j, results[j]) if on_done is not None else None
                 for new, label in more or ():
                     index[new.key] = len(futures)

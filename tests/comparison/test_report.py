@@ -144,3 +144,44 @@ def test_speed_unit_is_checked(design, inputs):
     plt.close(fig)
     with pytest.raises(ValueError, match="speed_unit"):
         report.plot_output_speed(results, window, design, speed_unit="rad")
+
+
+def test_a_report_is_one_run_s_whatever_write_fails(design, case, inputs, tmp_path, monkeypatch):
+    """Issue 24, repro 4: a report at 1100 N m with --csv, then one at 550 N m whose k-th file write fails, for
+    every k (the csv folder made unwritable in the issue): the folder holds the whole 1100 N m report each time,
+    never the 550 N m figures beside the 1100 N m html."""
+    from reducer.io import STAGING, OutputDir
+
+    results, s = inputs
+    out = tmp_path / "cmp"
+    report.write_report(out, results=results, design=design, case=case, case_name="vp360", statics=s, csv=True)
+    snap = {p.relative_to(out).as_posix(): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    other = case.with_changes(load_torque_N_m=550.0)
+    s2 = solve_statics(design, other, n_angles=90)
+    from tests.comparison.test_metrics import synthetic_result
+
+    results2 = {"lumped": synthetic_result(design, other, statics=s2, dt=1e-4),
+                "mbsim": synthetic_result(design, other, solver="mbsim", statics=s2, mesh_ripple=0.09, dt=5e-5)}
+    real = OutputDir.atomic
+    n_files = sum(1 for k in snap if k != ".threering-manifest.json")
+    for k in range(n_files):
+        calls = []
+
+        def atomic(self, rel, _calls=calls, _k=k):
+            _calls.append(rel)
+            if len(_calls) == _k + 1:
+                raise PermissionError(13, "Permission denied (injected)", str(out / rel))
+            return real(self, rel)
+
+        monkeypatch.setattr(OutputDir, "atomic", atomic)
+        with pytest.raises(PermissionError):
+            report.write_report(out, results=results2, design=design, case=other, case_name="vp360", statics=s2,
+                                csv=True)
+        monkeypatch.setattr(OutputDir, "atomic", real)
+        now = {p.relative_to(out).as_posix(): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+        now.pop(".threering-manifest.json")
+        assert now == {k2: v for k2, v in snap.items() if k2 != ".threering-manifest.json"}, calls[-1]
+        assert not (out / STAGING).exists()
+    report.write_report(out, results=results2, design=design, case=other, case_name="vp360", statics=s2, csv=True)
+    meta = json.loads((out / "metrics.json").read_text())
+    assert "550" in (out / "report.md").read_text() and meta["case"]["load_torque_N_m"] == 550.0

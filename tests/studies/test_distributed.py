@@ -157,7 +157,9 @@ def test_an_interrupt_cancels_closes_the_cluster_and_leaves_no_process(sig, code
     assert proc.returncode == code, err
     said = re.findall(r"threering montecarlo: .*", err)  # (a line may follow a progress bar's last refresh)
     assert len(said) == 2 and said[0].startswith("threering montecarlo: 200 sample(s)"), err
-    assert said[1] == f"threering montecarlo: interrupted by {name}: tasks cancelled, cluster closed, no table written"
+    assert said[1].startswith(f"threering montecarlo: interrupted by {name}: tasks cancelled, cluster closed; ")
+    assert said[1].endswith("rerun the same command to resume (no table written)"), said[1]
+    assert " of 201 run(s) kept in " in said[1]
     assert "Traceback" not in err and "Error" not in err, err  # no worker noise
     _, alive = psutil.wait_procs(children, timeout=15)
     assert not alive, [(p.pid, p.cmdline()) for p in alive]
