@@ -162,6 +162,11 @@ def test_a_report_is_one_run_s_whatever_write_fails(design, case, inputs, tmp_pa
 
     results2 = {"lumped": synthetic_result(design, other, statics=s2, dt=1e-4),
                 "mbsim": synthetic_result(design, other, solver="mbsim", statics=s2, mesh_ripple=0.09, dt=5e-5)}
+    # the 550 N m figures drawn once (the drawing is what this test does not test): each attempt reuses them
+    window = metrics.steady_window(list(results2.values()), design)
+    pngs = {key: report._png(fig) for key, fig in report.all_figures(results2, window, design, s2).items()}
+    monkeypatch.setattr(report, "all_figures", lambda *a, **k: {key: key for key in pngs})
+    monkeypatch.setattr(report, "_png", lambda key: pngs[key])
     real = OutputDir.atomic
     n_files = sum(1 for k in snap if k != ".threering-manifest.json")
     for k in range(n_files):

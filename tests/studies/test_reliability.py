@@ -330,3 +330,19 @@ def test_a_stopped_study_resumes_and_gives_the_fresh_table(tmp_path, capsys, mon
     assert main([*argv, "--out", str(tmp_path / "fresh")]) == 0
     capsys.readouterr()
     assert (out / "montecarlo.csv").read_text() == (tmp_path / "fresh" / "montecarlo.csv").read_text()
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_a_sample_with_a_non_finite_statistic_fails_naming_it(design, monkeypatch, bad):
+    """The Monte Carlo side of the shared finite check: a NaN would have dropped out of the percentiles."""
+    import xarray as xr
+
+    from reducer.errors import SolverError
+
+    monkeypatch.setattr(M, "sample_statistics", lambda ds, d, settle_s: {"load_sharing_max": 1.01,
+                                                                          "mesh_band_amplitude_max_N": bad})
+    task = M.SampleTask(index=3, design=design, case_name="vp360", case=design.case("vp360"),
+                        runs=(("lumped", ()),), settle_s=0.02)
+    with pytest.raises(SolverError, match=r"sample 3: statistic mesh_band_amplitude_max_N = (nan|inf) is not a "
+                       "finite number"):
+        M.run_sample(task, cached={"lumped": xr.Dataset()})
