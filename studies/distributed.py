@@ -68,8 +68,8 @@ def add_options(parser, *, jobs_alias: bool = False) -> None:
                    f"scheduler`) instead of a local cluster; default: ${ENV_SCHEDULER} when set. docs/distributed.md")
 
 
-# The memory of one local worker process with a solver loaded and a sample run (numba, xarray, MuJoCo imported):
-# measured RSS of a worker after a lumped sample, rounded up (docs/reliability.md).
+# The memory allowed for one local worker process: a worker's peak RSS over lumped Monte Carlo samples was measured
+# at 283 MiB (docs/reliability.md, section 11); 1 GiB leaves room for MuJoCo runs (not measured) and larger results.
 WORKER_MEMORY_BYTES = 1 << 30
 
 
