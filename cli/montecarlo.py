@@ -9,8 +9,14 @@ solver (lumped by default) on the short run of ``compare`` at the case's (or --r
 ``OUT/montecarlo.csv``, ``OUT/montecarlo.nc``, ``OUT/percentiles.csv``, ``OUT/montecarlo.json`` and two figures; logic
 in :mod:`studies.montecarlo`; docs/montecarlo.md.
 
-Exit status: 0 when the files are written; 2 for bad input or a failing sample (named; nothing is written);
-130 / 143 when interrupted by Ctrl-C / SIGTERM.
+Every check is made before any run (the steady window by a dry run, the seed, ``--samples`` against the client's
+memory estimate, ``--workers`` against the cores and memory). Each finished run is journaled in ``OUT/resume/`` as it
+finishes (:class:`studies.montecarlo.Journal`); the same command run again after a stop resumes from it. The files
+are staged and moved into place together (:meth:`reducer.io.OutputDir.transaction`). docs/reliability.md.
+
+Exit status: 0 when the files are written; 2 for bad input, a failing sample (named), or a study that cannot
+progress (no worker, scheduler gone: one line naming the cause and the runs kept; no table is written); 130 / 143
+when interrupted by Ctrl-C / SIGTERM (the runs kept are named too).
 """
 
 from __future__ import annotations
@@ -155,6 +161,7 @@ def _study(args, M, design, case_name, case_of, sample, options, settle, spec, v
            cache_dir) -> int:
     from tqdm import tqdm
 
+    from reducer.errors import ThreeRingError
     from studies import orchestrate
 
     runs = ((args.solvers, tuple(sorted(options.items()))),)
@@ -200,6 +207,9 @@ def _study(args, M, design, case_name, case_of, sample, options, settle, spec, v
         return stopped(f"interrupted by {exc}: tasks cancelled, cluster closed", exc.exit_code)
     except distributed.StudyStalled as exc:
         return stopped(str(exc), 2)
+    except ThreeRingError as exc:  # a failing sample: one line (by cli.main) saying what is kept
+        n = len(journal.done())
+        raise type(exc)(f"{exc}; {n} of {args.samples + 1} run(s) kept in {journal.path}") from None
     finally:
         journal.close()
     wall = time.perf_counter() - t0
