@@ -50,7 +50,9 @@ def register(subparsers) -> None:
         "planetary_bearing.radial_clearance=uniform(0 um, 10 um), layout.bearing_offset=normal(0, 20 um)) from "
         "one generator seeded with --seed, run each sample's design (short run: ramp + settle + one crank "
         "revolution) and write OUT/montecarlo.csv, .nc, .json, percentiles.csv and figures of the plate "
-        "load-sharing factor, the mesh-band amplitude and the bearing loads. See docs/montecarlo.md.",
+        "load-sharing factor, the mesh-band amplitude and the bearing loads. Finished runs are kept in OUT/resume "
+        "as they finish: after an interrupt or a lost worker/scheduler the same command resumes from them. See "
+        "docs/montecarlo.md and docs/reliability.md.",
     )
     add_design_option(p)
     add_case_option(p, default_case="vp360")
