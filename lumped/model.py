@@ -33,7 +33,9 @@ Forces (each sign from :mod:`reducer.frames`)
     Output shaft: ``output_bearing.count`` bearings in parallel on ``(x_w, y_w)``.
     Inertia of the nominal motion: the plates' circular translation (``-m a_nom``) and the output's ramped
     nominal acceleration (``-I_w ratio theta_c''``) appear as forces in the deviation equations; so does the free
-    support crank's (``-I_s theta_c''``).
+    support crank's (``-I_s theta_c''``). A prescribed acceleration a_b(t) of the housing (the frame of the
+    coordinates; a shaker test, docs/shaker.md) is the inertial force ``-m a_b`` on W and every plate, as gravity
+    (:func:`base_acceleration`; the support crank is balanced, so it takes none).
 
 One definition
     :func:`evaluate` and :func:`rhs` are plain Python over numpy arrays and ``math`` scalars, decorated with
@@ -151,6 +153,9 @@ class ModelParams(NamedTuple):
     gravity: float  # along -y, m/s^2
     support_free: int  # 0: support crank prescribed (12 DOF); 1: free (13 DOF, phi_s last)
     i_s: float  # support crankshaft inertia about its axis, kg m^2 (used when support_free = 1)
+    base_t0: float  # time of the first sample of base_accel, s
+    base_rate: float  # samples of base_accel per second; 0: no base excitation
+    base_accel: np.ndarray  # (n_b, 2) the housing's prescribed acceleration a_b (x, y), m/s^2 (base_acceleration)
 
 
 def build_params(
@@ -261,6 +266,9 @@ def build_params(
         gravity=case.gravity_m_per_s2,
         support_free=_support_flag(support_crank),
         i_s=design.crankshaft.inertia_kg_m2,
+        base_t0=0.0,
+        base_rate=0.0,
+        base_accel=np.zeros((2, 2)),
     )
     return with_overrides(ModelParams(**values), **overrides)
 
@@ -292,6 +300,7 @@ def ltca_tables(design, case, *, n_positions: int = LTCA_POSITIONS):
     te = cyc.te[:, 0] - f_op / k_t
     return float(k_t.mean()), k_t / k_t.mean(), te, cyc.pairs[:, 0].astype(float)
 _INT_FIELDS = ("n_plates", "stiff_model", "support_free")
+_BASE_FIELD = "base_accel"  # (n_b, 2) float samples of the base excitation
 
 
 def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
@@ -313,9 +322,12 @@ def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
             raise DesignError(f"{key}: {values[key].ndim}-D array is not allowed; must be {ndim}-D")
     if values["harmonics"].size == 0:
         values["harmonics"] = np.zeros(1)
+    values[_BASE_FIELD] = np.ascontiguousarray(values[_BASE_FIELD], dtype=float).reshape(-1, 2)
+    if values[_BASE_FIELD].shape[0] < 2:
+        raise DesignError(f"base_accel: {values[_BASE_FIELD].shape[0]} sample(s) are not allowed; need two or more")
     for key in ModelParams._fields:
         if key not in _ARRAY_FIELDS and key not in _OBJECT_FIELDS and key not in _SCRATCH_FIELDS \
-                and key not in _INT_FIELDS:
+                and key not in _INT_FIELDS and key != _BASE_FIELD:
             values[key] = float(values[key])
     for key in _INT_FIELDS:
         values[key] = int(values[key])
@@ -549,17 +561,37 @@ def evaluate(t, q, v, p):
 
 
 @register_jitable
+def base_acceleration(p, t):
+    """(x, y) of the housing's prescribed acceleration a_b at time t, m/s^2: the samples ``base_accel`` at
+    ``base_t0 + k / base_rate``, linear in between, the end samples beyond them; (0, 0) when ``base_rate`` is 0."""
+    if p.base_rate <= 0.0:
+        return 0.0, 0.0
+    last = p.base_accel.shape[0] - 1
+    s = (t - p.base_t0) * p.base_rate
+    if s <= 0.0:
+        return p.base_accel[0, 0], p.base_accel[0, 1]
+    if s >= last:
+        return p.base_accel[last, 0], p.base_accel[last, 1]
+    k = int(s)
+    w = s - k
+    return ((1.0 - w) * p.base_accel[k, 0] + w * p.base_accel[k + 1, 0],
+            (1.0 - w) * p.base_accel[k, 1] + w * p.base_accel[k + 1, 1])
+
+
+@register_jitable
 def acceleration(t, q, v, p):
-    """qddot (n_dof,) of the deviations: M^-1 (generalised forces) minus the nominal-motion acceleration."""
+    """qddot (n_dof,) of the deviations: M^-1 (generalised forces) minus the nominal-motion acceleration and the
+    housing's acceleration a_b (the coordinates are relative to the housing: -m a_b on every body, as gravity)."""
     gen = evaluate(t, q, v, p)[0]
     n = p.n_plates
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si
     w_c = p.omega_c * s
     al_c = p.omega_c * ds
+    bx, by = base_acceleration(p, t)
     a = np.empty(dof_count(p))
-    a[0] = gen[0] / p.m_w
-    a[1] = gen[1] / p.m_w - p.gravity
+    a[0] = gen[0] / p.m_w - bx
+    a[1] = gen[1] / p.m_w - p.gravity - by
     a[2] = gen[2] / p.i_w - p.ratio * al_c
     for i in range(n):
         j = 3 + 3 * i
@@ -569,8 +601,8 @@ def acceleration(t, q, v, p):
         # nominal acceleration of the plate centre a_w (cos phi, sin phi) under the ramped crank
         ax_nom = p.a_w * (-w_c * w_c * c - al_c * sn)
         ay_nom = p.a_w * (-w_c * w_c * sn + al_c * c)
-        a[j] = gen[j] / p.m_p - ax_nom
-        a[j + 1] = gen[j + 1] / p.m_p - ay_nom - p.gravity
+        a[j] = gen[j] / p.m_p - ax_nom - bx
+        a[j + 1] = gen[j + 1] / p.m_p - ay_nom - p.gravity - by
         a[j + 2] = gen[j + 2] / p.i_p
     if p.support_free == 1:
         # the support crank's absolute angle is theta_c + phi_s: its nominal acceleration is theta_c''
