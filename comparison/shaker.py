@@ -87,10 +87,12 @@ class Recorder:
         self.losses = np.zeros(n_plates)
         self.peak = np.zeros(n_plates)
         self.sq = np.zeros(len(names))
+        self.random_sq = np.zeros(len(names))
+        self.bearing_sum = np.zeros(2)  # sum over records of the total bearing force on the bodies (x, y), N
         self._was_on = None
 
     def feed(self, channels: np.ndarray, active: np.ndarray, drive: np.ndarray,
-             difference: np.ndarray | None = None) -> None:
+             difference: np.ndarray | None = None, bearing: np.ndarray | None = None) -> None:
         """``channels`` (n, 1 + 2N), ``active`` (n, N) pairs in contact, ``drive`` (n,) a_b along the axis,
         ``difference`` (n, 1 + 2N) driven minus background (or None)."""
         n = self.n
@@ -98,8 +100,11 @@ class Recorder:
         self.welch.feed(channels)
         if difference is not None:
             self.random.feed(difference)
+            self.random_sq += np.sum(difference**2, axis=0)
         self.drive.feed(drive)
         self.drive_sq += float(np.sum(drive**2))
+        if bearing is not None:
+            self.bearing_sum += np.sum(bearing, axis=0)
         self.sq += np.sum(channels**2, axis=0)
         self.records += len(channels)
         on = active > 0
@@ -121,11 +126,17 @@ class Recorder:
         self.losses += other.losses
         self.peak = np.maximum(self.peak, other.peak)
         self.sq += other.sq
+        self.bearing_sum += other.bearing_sum
+        self.random_sq += other.random_sq
 
     def rattle(self) -> dict[str, list[float]]:
         r = max(self.records, 1)
         return {"separation_fraction": (self.separated / r).tolist(), "back_flank_fraction": (self.back / r).tolist(),
                 "separations": self.losses.astype(int).tolist(), "impact_force_peak_N": self.peak.tolist()}
+
+    def mean_bearing_force(self) -> np.ndarray:
+        """Mean over the record of the total force of the bearings on the bodies (x, y), N."""
+        return self.bearing_sum / max(self.records, 1)
 
 
 @dataclass(frozen=True)
@@ -144,6 +155,8 @@ class Segment:
     nperseg: int = 0
     chunk: int = DEFAULT_CHUNK_RECORDS
     options: dict = field(default_factory=dict)
+    motion: tuple | None = None  # instead of the drive: ("constant", a) or ("harmonic", amplitude, Hz), m/s^2
+    axis: str = "x"  # the axis of ``motion`` (a drive has its own)
 
 
 def _interval(drive: asd.Drive | None) -> float:
@@ -159,8 +172,16 @@ def _timing(case, seg: Segment, h: float) -> tuple[int, int, int]:
 
 
 def _base(seg: Segment, t_on: float, h: float, *, background: bool = False) -> asd.BaseMotion:
-    if background or seg.drive is None:
-        return asd.BaseMotion(interval_s=h, t_on_s=t_on, axis=seg.drive.axis if seg.drive else "x")
+    axis = seg.drive.axis if seg.drive is not None else seg.axis
+    if background or (seg.drive is None and seg.motion is None):
+        return asd.BaseMotion(interval_s=h, t_on_s=t_on, axis=axis)
+    if seg.motion is not None:
+        kind, *values = seg.motion
+        if kind == "constant":
+            return asd.BaseMotion(interval_s=h, t_on_s=t_on, constant=float(values[0]), axis=axis)
+        if kind == "harmonic":
+            return asd.BaseMotion(interval_s=h, t_on_s=t_on, harmonic=(float(values[0]), float(values[1])), axis=axis)
+        raise DesignError(f"base motion {kind!r} is not allowed; one of constant, harmonic")
     return asd.BaseMotion(interval_s=h, t_on_s=t_on, drive=seg.drive, first_sample=seg.first_sample)
 
 
@@ -184,9 +205,9 @@ def _lumped_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int,
         p = model.with_overrides(p0, base_t0=float(base.sample_time(j0)), base_rate=1.0 / h,
                                  base_accel=base.vectors(j0, j1)) if base.active else p0
         Y, _ = integrate(p, t, y0=y, substeps=substeps)
-        mesh_f, _, _, cont, _, mesh_w = postprocess_compiled(t, Y, p)
+        _, _, bear, cont, _, mesh_w = postprocess_compiled(t, Y, p)
         y = Y[-1].copy()
-        yield r0, r1, Y[:, n_dof:], -mesh_w[:, :, 2] / p.rb1, cont
+        yield r0, r1, Y[:, n_dof:], -mesh_w[:, :, 2] / p.rb1, cont, bear.sum(axis=1)
         r0 = r1
 
 
@@ -225,7 +246,7 @@ def _mbsim_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, 
             bad = 1 + int(np.argmax(np.max(np.abs(rows[1:r1 - r0 + 1, defl]), axis=1)))
             raise mrun._mesh_lost(proto, rows[bad], times[bad], slip, proto.ratio, timestep)
         v = proto.layout.variables(rows[:r1 - r0 + 1])
-        yield r0, r1, v["velocity"], v["mesh_force_tangential"], v["active_contacts"]
+        yield r0, r1, v["velocity"], v["mesh_force_tangential"], v["active_contacts"], v["bearing_force"].sum(axis=1)
         rows[0] = rows[r1 - r0]
         times[0] = times[r1 - r0]
         r0 = r1
@@ -249,7 +270,7 @@ def run_segment(design, case, seg: Segment, *, progress=None) -> Recorder:
     r_on, r_rec, r_end = _timing(case, seg, h)
     t_on = r_on * h
     n = design.layout.n_plates
-    axis = seg.drive.axis if seg.drive is not None else "x"
+    axis = seg.drive.axis if seg.drive is not None else seg.axis
     nperseg = seg.nperseg or _default_nperseg(seg.record_s, h)
     rec = Recorder(1.0 / h, nperseg, n)
     driven = _base(seg, t_on, h)
@@ -257,7 +278,7 @@ def run_segment(design, case, seg: Segment, *, progress=None) -> Recorder:
     make = _lumped_stream if seg.solver == "lumped" else _mbsim_stream
     gens = [make(design, case, seg, b, r_end, h) for b in streams]
     for parts in zip(*gens, strict=True):
-        r0, r1, v, f, act = parts[0]
+        r0, r1, v, f, act, bear = parts[0]
         a = driven.along(r0 - r_on, r1 - r_on)
         ch = _channels(v, f, a, axis, n, h)
         lo = max(r_rec - r0, 0)  # intervals r0 .. r1-1 recorded from r_rec on
@@ -265,12 +286,12 @@ def run_segment(design, case, seg: Segment, *, progress=None) -> Recorder:
             continue
         diff = None
         if seg.background:
-            _, _, vb, fb, _ = parts[1]
+            _, _, vb, fb, _, _ = parts[1]
             diff = ch - _channels(vb, fb, np.zeros_like(a), axis, n, h)
             diff = diff[lo:]
         if not np.all(np.isfinite(ch)):
             raise SolverError(f"{seg.solver}: non-finite response in records {r0}-{r1} (t = {r0 * h:.4g} s)")
-        rec.feed(ch[lo:], act[1:][lo:], a[lo:], diff)
+        rec.feed(ch[lo:], act[1:][lo:], a[lo:], diff, bearing=bear[1:][lo:])
         if progress is not None:
             progress(r1 - r0 - lo)
     return rec
