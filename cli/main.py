@@ -34,7 +34,8 @@ import threading
 
 from reducer.errors import ThreeRingError
 
-COMMANDS = ("design", "ltca", "modal", "lumped", "vp", "view", "render", "compare", "regress", "sweep", "montecarlo")
+COMMANDS = ("design", "ltca", "modal", "lumped", "vp", "view", "render", "compare", "regress", "sweep", "montecarlo",
+            "shaker")
 
 
 class Interrupted(KeyboardInterrupt):

@@ -358,6 +358,10 @@ def segments(solver: str, drive: asd.Drive, record_s: float, *, segment_s: float
     return out
 
 
+def _named(names, values) -> dict[str, float]:
+    return dict(zip(names, np.asarray(values, dtype=float).tolist(), strict=True))
+
+
 def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *, support_crank: str = "free",
               linear: bool = True) -> dict:
     """The JSON-ready summary: drive check, response PSDs and grms per solver (total and random part), the linear
@@ -375,22 +379,22 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
     lin = linear_prediction(design, case, table, drive.axis, f, support_crank=support_crank) if linear else None
     if lin is not None:
         out["linear_psd"] = lin.tolist()
-        out["linear_grms"] = dict(zip(names, asd.band_rms(f, lin, table.f_min, table.f_max).tolist(), strict=True))
+        out["linear_grms"] = _named(names, asd.band_rms(f, lin, table.f_min, table.f_max))
     for name, rec in recorders.items():
         _, psd = rec.welch.psd()
         fd, pd = rec.drive.psd()
         rms_g = math.sqrt(rec.drive_sq / max(rec.records, 1)) / asd.STANDARD_GRAVITY
         check = asd.controller_check(None, rec.drive.fs, table, welch=(fd, pd[:, 0]), rms_g=rms_g)
-        entry = {"records": rec.records, "record_s": rec.records / rec.welch.fs, "welch_segments": rec.welch.count,
+        entry = {"drive_psd_g2_per_hz": (pd[:, 0] / asd.STANDARD_GRAVITY**2).tolist(),
+                 "records": rec.records, "record_s": rec.records / rec.welch.fs, "welch_segments": rec.welch.count,
                  "drive_check": check, "drive_grms": check["drive_grms"], "psd": psd.tolist(),
-                 "response_grms": dict(zip(names, asd.band_rms(f, psd, table.f_min, table.f_max).tolist(), strict=True)),
-                 "response_rms_total": dict(zip(names, np.sqrt(rec.sq / max(rec.records, 1)).tolist(), strict=True)),
+                 "response_grms": _named(names, asd.band_rms(f, psd, table.f_min, table.f_max)),
+                 "response_rms_total": _named(names, np.sqrt(rec.sq / max(rec.records, 1))),
                  **rec.rattle()}
         if rec.random.count:
             _, pr = rec.random.psd()
             entry["random_psd"] = pr.tolist()
-            entry["random_response_grms"] = dict(zip(names, asd.band_rms(f, pr, table.f_min, table.f_max).tolist(),
-                                                     strict=True))
+            entry["random_response_grms"] = _named(names, asd.band_rms(f, pr, table.f_min, table.f_max))
         out["solvers"][name] = entry
     first_check = next(iter(out["solvers"].values()))["drive_check"]
     out["drive_grms"] = first_check["drive_grms"]
@@ -403,11 +407,15 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
         tol = Tolerance(rtol=LINEAR_RTOL)
         for s, e in out["solvers"].items():
             got = e.get("random_response_grms", e["response_grms"])
+            separated = max(e["separation_fraction"]) > 0
             for c in names:
+                verdict = judge(out["linear_grms"][c], got[c], tol, names=("linear", s), resolution=0.0,
+                                need_resolution=False)
+                if separated:  # the linear model has the mesh closed: outside its regime, shown, not judged
+                    verdict = {**verdict, "verdict": "n/a", "reason": "the teeth separate in this run (rattle): "
+                               "outside the linear model's regime"}
                 checks.append({"kind": "random_linear", "metric": f"response_grms.{c}", "solver": s,
-                               "linear": out["linear_grms"][c], "value": got[c],
-                               **judge(out["linear_grms"][c], got[c], tol, names=("linear", s), resolution=0.0,
-                                       need_resolution=False)})
+                               "linear": out["linear_grms"][c], "value": got[c], **verdict})
     out["checks"] = checks
     return out
 
