@@ -3,9 +3,9 @@ solvers, with or without load; the response PSDs and grms, the linear prediction
 
 The drive is a PSD table (``--psd FILE``, CSV of Hz and g^2/Hz) or the built-in NASA-STD-7001A workmanship profile
 (``--profile workmanship``, the default), raised by ``--level`` dB, along ``--axis``, seeded by ``--seed``
-(:mod:`reducer.asd`). Each solver runs the case's ramp, the drive's settling (``--settle``) and ``--duration`` s of
-record, streamed (:mod:`comparison.shaker`); ``--segment S`` cuts the record into segments of S s, each a run of
-its own over its stretch of the one drive, on a Dask cluster with ``--workers`` / ``--scheduler``, the PSDs
+(:mod:`reducer.asd`). Each solver runs the case's ramp, the drive's settling (``--drive-settle``) and
+``--duration`` s of record, streamed (:mod:`comparison.shaker`); ``--segment S`` cuts the record into segments
+of S s, each a run of its own over its stretch of the one drive, on a Dask cluster with ``--workers`` / ``--scheduler``, the PSDs
 averaged over the segments. Each run is paired with the same run without the drive (``--no-background`` skips it):
 the difference is the response to the drive that the linear prediction predicts.
 
@@ -60,7 +60,7 @@ def register(subparsers) -> None:
     p.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="D",
                    help=f"recorded time per solver, s (default {DEFAULT_DURATION_S:g}; a test specification's 60-120 s "
                    "streams without holding the history)")
-    p.add_argument("--settle", type=float, default=None, metavar="S",
+    p.add_argument("--drive-settle", type=float, default=None, metavar="S",
                    help="drive time before the record starts, s (default 0.05)")
     p.add_argument("--segment", type=float, default=None, metavar="S",
                    help="cut the record into runs of S s of it (each starts from rest; default: one run)")
@@ -88,7 +88,7 @@ def _validate(args):
 
     check_number("--level", args.level, "dB", minimum=-40, maximum=40)
     check_number("--duration", args.duration, "s", above=0, maximum=3600)
-    check_number("--settle", args.settle, "s", minimum=0)
+    check_number("--drive-settle", args.drive_settle, "s", minimum=0)
     check_number("--segment", args.segment, "s", above=0)
     check_number("--mbsim-timestep", args.mbsim_timestep, "s", minimum=1e-7, maximum=4e-5)
     check_number("--lumped-timestep", args.lumped_timestep, "s", minimum=1e-7, maximum=4e-5)
@@ -106,12 +106,10 @@ def _validate(args):
         ns.case = next(iter(load_design(args.design).cases))
     design, case_name, case = resolve_case(ns)
     drive = asd.Drive(table, level_db=float(args.level), axis=args.axis, seed=int(args.seed))
-    settle = shaker.DEFAULT_SETTLE_S if args.settle is None else args.settle
+    settle = shaker.DEFAULT_SETTLE_S if args.drive_settle is None else args.drive_settle
     h = 1.0 / drive.sample_rate_hz
     if args.duration < 16 * 8 * h:
         raise DesignError(f"--duration {args.duration:g} s: too short; at least {16 * 8 * h:g} s (16 Welch segments)")
-    if args.segment is not None and args.segment < settle:
-        raise DesignError(f"--segment {args.segment:g} s: shorter than the settling of {settle:g} s")
     return design, case_name, case, drive, settle, names
 
 
@@ -179,8 +177,11 @@ def _run_segments(design, case, segs, args):
         distributed.wait_for_workers(client, spec)
         futures = [client.submit(shaker.run_segment, portable, case, seg, pure=False) for seg in segs]
         with tqdm(total=len(segs), unit="segment", desc=segs[0].solver, file=sys.stderr) as bar:
+            def done(_j, _r) -> None:
+                bar.update(1)
+
             parts = distributed.gather(client, futures, labels=[f"segment {j}" for j in range(len(segs))],
-                                       on_done=lambda _j, _r: bar.update(1))
+                                       on_done=done)
     rec = parts[0]
     for r in parts[1:]:
         rec.merge(r)
