@@ -5,7 +5,8 @@ The drive is a PSD table (``--psd FILE``, CSV of Hz and g^2/Hz) or the built-in 
 (``--profile workmanship``, the default), raised by ``--level`` dB, along ``--axis``, seeded by ``--seed``
 (:mod:`reducer.asd`). Each solver runs the case's ramp, the drive's settling (``--drive-settle``) and
 ``--duration`` s of record, streamed (:mod:`comparison.shaker`); ``--segment S`` cuts the record into segments
-of S s, each a run of its own over its stretch of the one drive, on a Dask cluster with ``--workers`` / ``--scheduler``, the PSDs
+of S s, each a run of its own over its stretch of the one drive, on a Dask cluster with ``--workers`` /
+``--scheduler``, the PSDs
 averaged over the segments. Each run is paired with the same run without the drive (``--no-background`` skips it):
 the difference is the response to the drive that the linear prediction predicts.
 
