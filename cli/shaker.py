@@ -31,8 +31,10 @@ from cli.options import (
     print_json,
     resolve_case,
 )
+from reducer.design import MESH_STIFFNESS_MODELS
 
 SOLVERS = ("lumped", "mbsim")
+DEFAULT_LUMPED_STIFFNESS = "ltca"  # comparison.columns' judged lumped column (tests/cli/test_shaker.py holds it)
 DEFAULT_DURATION_S = 1.0
 
 
@@ -74,6 +76,11 @@ def register(subparsers) -> None:
     p.add_argument("--no-background", action="store_true",
                    help="skip the paired run without the drive (half the work; no random part, no linear verdicts)")
     add_support_crank_option(p, help="lumped support crank: free (13 DOF, as MuJoCo; default) or prescribed")
+    p.add_argument("--lumped-stiffness-model", choices=MESH_STIFFNESS_MODELS, default=DEFAULT_LUMPED_STIFFNESS,
+                   help=f"the lumped mesh (default {DEFAULT_LUMPED_STIFFNESS}: the tooth-pair model with its exact "
+                   "gaps, as the judged lumped column of `threering compare` and as MuJoCo's involute contact; the "
+                   "Table-2 models have the design's backlash, zero for the shipped designs, and cannot separate). "
+                   "The linear prediction takes its mean stiffness and damping")
     from studies import distributed
 
     distributed.add_options(p)
@@ -124,9 +131,11 @@ def run(args: argparse.Namespace) -> int:
             out_dir.path(name)  # a foreign file of an output's name is refused before any solver runs
         recorders = {}
         n_segments = 0
+        lumped_options = {"stiffness_model": args.lumped_stiffness_model}
         for solver in names:
             kw = {"settle_s": settle, "background": not args.no_background, "support_crank": args.lumped_support_crank,
-                  "timestep": args.mbsim_timestep if solver == "mbsim" else args.lumped_timestep}
+                  "timestep": args.mbsim_timestep if solver == "mbsim" else args.lumped_timestep,
+                  "options": lumped_options if solver == "lumped" else {}}
             segs = shaker.segments(solver, drive, args.duration, segment_s=args.segment, **kw)
             n_segments = len(segs)
             print(f"threering shaker: {solver}: {args.duration:g} s of record in {len(segs)} segment(s), drive "
@@ -134,12 +143,14 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             recorders[solver] = _run_segments(design, case, segs, args)
         summary = shaker.summarise(design, case, drive, recorders, support_crank=args.lumped_support_crank,
-                                   linear=not args.no_background)
+                                   linear=not args.no_background, lumped_options=lumped_options)
         from reducer.units import rad_per_s_to_rpm
 
         summary.update(design=design.name, case=case_name, load_torque_N_m=case.load_torque_N_m,
                        input_speed_rpm=rad_per_s_to_rpm(case.input_speed_rad_per_s), record_s=args.duration,
-                       segments=n_segments, settle_s=settle, lumped_support_crank=args.lumped_support_crank)
+                       segments=n_segments, settle_s=settle, lumped_support_crank=args.lumped_support_crank,
+                       lumped_stiffness_model=args.lumped_stiffness_model,
+                       mbsim_timestep_s=args.mbsim_timestep, lumped_timestep_s=args.lumped_timestep)
         shaker_report.write(out_dir, summary)
     if args.json:
         print_json(_short(summary))

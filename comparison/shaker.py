@@ -363,7 +363,7 @@ def _named(names, values) -> dict[str, float]:
 
 
 def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *, support_crank: str = "free",
-              linear: bool = True) -> dict:
+              linear: bool = True, lumped_options: dict | None = None) -> dict:
     """The JSON-ready summary: drive check, response PSDs and grms per solver (total and random part), the linear
     prediction, rattle statistics, verdicts."""
     from comparison.metrics import Tolerance, judge
@@ -376,7 +376,8 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
     first = next(iter(recorders.values()))
     f = first.welch.frequency()
     out["frequency_hz"] = f.tolist()
-    lin = linear_prediction(design, case, table, drive.axis, f, support_crank=support_crank) if linear else None
+    lin = (linear_prediction(design, case, table, drive.axis, f, support_crank=support_crank, **(lumped_options or {}))
+           if linear else None)
     if lin is not None:
         out["linear_psd"] = lin.tolist()
         out["linear_grms"] = _named(names, asd.band_rms(f, lin, table.f_min, table.f_max))

@@ -9,7 +9,9 @@ import pytest
 
 from cli.main import main
 
-SHORT = ["--solvers", "lumped", "--duration", "0.08", "--drive-settle", "0.01", "--no-background"]
+# the Table-2 mesh: the default tooth-pair mesh costs about 100x more per step (docs/shaker.md)
+SHORT = ["--solvers", "lumped", "--duration", "0.08", "--drive-settle", "0.01", "--no-background",
+         "--lumped-stiffness-model", "harmonic"]
 
 
 def test_a_short_run_writes_the_report_and_the_json_keys(tmp_path, capsys):
@@ -55,3 +57,10 @@ def test_segments_on_dask_equal_the_segments_run_in_turn(tmp_path, capsys):
     assert runs["2"]["segments"] == 2
     np.testing.assert_array_equal(np.array(a["psd"]), np.array(b["psd"]))
     assert a["impact_force_peak_N"] == b["impact_force_peak_N"]
+
+
+def test_the_default_lumped_mesh_is_the_judged_lumped_column():
+    from cli.shaker import DEFAULT_LUMPED_STIFFNESS
+    from comparison import columns
+
+    assert columns.judged_spec("lumped").option_dict()["stiffness_model"] == DEFAULT_LUMPED_STIFFNESS

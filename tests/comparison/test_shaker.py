@@ -62,9 +62,10 @@ def test_low_frequency_base_motion_is_transmitted_one_to_one(design, solver):
 
 def test_low_level_random_response_with_load_matches_the_linear_prediction(design):
     """-20 dB of the workmanship profile under 1100 N m (the teeth never separate): the response grms of both
-    solvers against H S H^H of the linearised lumped model within 10% (issue 21). The accelerations in both
-    solvers; the mesh force in the lumped model (the MuJoCo involute contact's own tooth-pair stiffness differs
-    from the table's k_m: docs/shaker.md, measured, not judged here)."""
+    solvers against H S H^H of the linearised lumped model within 10% (issue 21). The accelerations against the
+    prediction of the design's (Table-2) mesh; the mesh force of each solver against the prediction with its own
+    mesh stiffness: the lumped run's Table-2 k_m (3.59e8 N/m), MuJoCo's involute contact against the mean
+    stiffness of the tooth-pair model it shares with the lumped LTCA mesh (5.51e8 N/m; docs/shaker.md)."""
     drive = asd.Drive(asd.workmanship(), level_db=-20.0, seed=3)
     case = _case(design)
     recs = {s: shaker.run_segment(design, case, shaker.segments(s, drive, 0.25, background=True)[0])
@@ -79,9 +80,16 @@ def test_low_level_random_response_with_load_matches_the_linear_prediction(desig
     # the mesh force: the plates' mean square (a record shorter than a crank revolution sees each plate's line of
     # action at a part of the angles the prediction averages over; the three plates together see three phases)
     mesh = [f"mesh_n{i + 1}" for i in range(n)]
-    got = out["solvers"]["lumped"]["random_response_grms"]
-    mean_sq = np.mean([got[c] ** 2 for c in mesh])
-    assert math.sqrt(mean_sq) == pytest.approx(out["linear_grms"]["mesh_n1"], rel=shaker.LINEAR_RTOL)
+    f = np.array(out["frequency_hz"])
+    table = drive.scaled_table()
+    ltca = shaker.linear_prediction(design, case, table, "x", f, stiffness_model="ltca")
+    expected = {"lumped": out["linear_grms"]["mesh_n1"],
+                "mbsim": float(asd.band_rms(f, ltca, table.f_min, table.f_max)[1 + n])}
+    assert expected["mbsim"] > 1.15 * expected["lumped"]  # the two stiffnesses give distinguishable predictions
+    for s in shaker.SOLVERS:
+        got = out["solvers"][s]["random_response_grms"]
+        mean_sq = np.mean([got[c] ** 2 for c in mesh])
+        assert math.sqrt(mean_sq) == pytest.approx(expected[s], rel=shaker.LINEAR_RTOL), s
 
 
 def test_recorder_counts_separation_back_flank_and_peaks():
