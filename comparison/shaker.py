@@ -90,6 +90,7 @@ class Recorder:
         self.random_sq = np.zeros(len(names))
         self.bearing_sum = np.zeros(2)  # sum over records of the total bearing force on the bodies (x, y), N
         self._was_on = None
+        self.info: dict = {}  # the solver's numerics (timestep, mesh or contact model)
 
     def feed(self, channels: np.ndarray, active: np.ndarray, drive: np.ndarray,
              difference: np.ndarray | None = None, bearing: np.ndarray | None = None) -> None:
@@ -185,7 +186,7 @@ def _base(seg: Segment, t_on: float, h: float, *, background: bool = False) -> a
     return asd.BaseMotion(interval_s=h, t_on_s=t_on, drive=seg.drive, first_sample=seg.first_sample)
 
 
-def _lumped_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, h: float):
+def _lumped_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, h: float, info: dict):
     """Chunks (r0, r1, velocity (r1 - r0 + 1, n_dof), F_t (.., N), active (.., N)) of records r0 .. r1 of the
     lumped model driven by ``base`` (a record every h; sdirk steps of ``seg.timestep``, default 20 us)."""
     from lumped import model
@@ -194,6 +195,7 @@ def _lumped_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int,
     p0 = model.build_params(design, case, support_crank=seg.support_crank, **seg.options)
     step = seg.timestep or DEFAULT_MAX_STEP_S
     substeps = max(1, math.ceil(h / step - 1e-9))
+    info.update(timestep_s=h / substeps, stiffness_model=seg.options.get("stiffness_model", "design"))
     n_dof = model.dof_count(p0)
     y = np.zeros(2 * n_dof)
     r0 = 0
@@ -211,7 +213,8 @@ def _lumped_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int,
         r0 = r1
 
 
-def _mbsim_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, h: float, proto=None):
+def _mbsim_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, h: float, info: dict,
+                  proto=None):
     """As :func:`_lumped_stream` for the MuJoCo prototype: before each record interval ``opt.gravity`` is set to
     the case's gravity minus that interval's a_b sample."""
     from mbsim import run as mrun
@@ -220,6 +223,7 @@ def _mbsim_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, 
     if proto is None:
         proto = mrun.prototype_for_run(design, case, timestep=seg.timestep, **seg.options)
     timestep = proto.model.opt.timestep
+    info.update(timestep_s=float(timestep), contact_model=proto.options.contact_model)
     every = int(round(h / timestep))
     if abs(every * timestep - h) > 1e-9 * h:
         raise DesignError(f"mbsim timestep {timestep:g} s does not divide the record interval {h:g} s")
@@ -276,7 +280,7 @@ def run_segment(design, case, seg: Segment, *, progress=None) -> Recorder:
     driven = _base(seg, t_on, h)
     streams = [driven] + ([_base(seg, t_on, h, background=True)] if seg.background else [])
     make = _lumped_stream if seg.solver == "lumped" else _mbsim_stream
-    gens = [make(design, case, seg, b, r_end, h) for b in streams]
+    gens = [make(design, case, seg, b, r_end, h, rec.info) for b in streams]
     for parts in zip(*gens, strict=True):
         r0, r1, v, f, act, bear = parts[0]
         a = driven.along(r0 - r_on, r1 - r_on)
@@ -391,7 +395,7 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
                  "drive_check": check, "drive_grms": check["drive_grms"], "psd": psd.tolist(),
                  "response_grms": _named(names, asd.band_rms(f, psd, table.f_min, table.f_max)),
                  "response_rms_total": _named(names, np.sqrt(rec.sq / max(rec.records, 1))),
-                 **rec.rattle()}
+                 "numerics": rec.info, **rec.rattle()}
         if rec.random.count:
             _, pr = rec.random.psd()
             entry["random_psd"] = pr.tolist()
@@ -417,7 +421,20 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
                                "outside the linear model's regime"}
                 checks.append({"kind": "random_linear", "metric": f"response_grms.{c}", "solver": s,
                                "linear": out["linear_grms"][c], "value": got[c], **verdict})
+    if len(recorders) == 2:
+        a_name, b_name = list(out["solvers"])
+        ea, eb = out["solvers"][a_name], out["solvers"][b_name]
+        for key, tol in (("separation_fraction", Tolerance(atol=RATTLE_SEPARATION_ATOL)),
+                         ("back_flank_fraction", Tolerance(atol=RATTLE_SEPARATION_ATOL)),
+                         ("impact_force_peak_N", Tolerance(rtol=RATTLE_PEAK_RTOL))):
+            for i, (va, vb) in enumerate(zip(ea[key], eb[key], strict=True)):
+                verdict = judge(va, vb, tol, names=(a_name, b_name), resolution=0.0, need_resolution=False)
+                if key != "impact_force_peak_N" and max(va, vb) == 0:
+                    verdict = {**verdict, "verdict": "n/a", "reason": "no record in this state in either solver"}
+                checks.append({"kind": "rattle", "metric": f"{key}.n{i + 1}", "solver": b_name, "linear": va,
+                               "value": vb, **verdict})
     out["checks"] = checks
+    out["kinds"] = KINDS
     return out
 
 

@@ -146,7 +146,10 @@ def markdown(summary: dict) -> str:
                      f"{', '.join(str(v) for v in e['separations'])} | "
                      f"{', '.join(f'{v:.4g}' for v in e['impact_force_peak_N'])} |")
     if summary.get("checks"):
-        lines += ["", "## Verdicts", "", "| kind | metric | solver | linear | value | verdict |",
+        lines += ["", "## Verdicts", "", "random_linear: each solver against the linear prediction (10%); rattle: "
+                  f"{' and '.join(summary['solvers'])} against each other "
+                  "(separation and back-flank fractions within 0.02, impact peaks within 10%)", "",
+                  "| kind | metric | solver | reference | value | verdict |",
                   "|---|---|---|---|---|---|"]
         for c in summary["checks"]:
             lines.append(f"| {c['kind']} | {c['metric']} | {c['solver']} | {c['linear']:.4g} | {c['value']:.4g} | "

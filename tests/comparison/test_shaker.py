@@ -118,3 +118,29 @@ def test_segments_follow_each_other_in_one_drive():
     assert [s.first_sample for s in segs] == [0, 5000, 10000]
     assert sum(round(s.record_s / h) for s in segs) == 12500
     assert math.isclose(segs[-1].record_s, 0.1)
+
+
+def test_no_load_rattle_agrees_between_the_solvers_and_under_half_the_timestep(design):
+    """No load, the full workmanship level: the teeth rattle (the tooth-pair model's exact gaps open). Separation
+    and back-flank fractions within 0.02 and impact peaks within 10% (issue 21): each solver at dt against dt/2,
+    and the lumped tooth-pair mesh against MuJoCo's involute contact. A 0.1 s record (the measured 1 s rows are in
+    docs/shaker.md)."""
+    drive = asd.Drive(asd.workmanship(), seed=4)
+    case = _case(design, torque=0.0)
+    stats = {}
+    for solver, steps in (("lumped", (2e-5, 1e-5)), ("mbsim", (2e-5, 1e-5))):
+        for dt in steps:
+            seg = shaker.segments(solver, drive, 0.1, settle_s=0.03, timestep=dt,
+                                  options={"stiffness_model": "ltca"} if solver == "lumped" else {})[0]
+            rec = shaker.run_segment(design, case, seg)
+            assert rec.info["timestep_s"] == pytest.approx(dt)
+            stats[solver, dt] = rec.rattle()
+    ref = stats["mbsim", 1e-5]
+    assert min(ref["separation_fraction"]) > 0.05  # the regime is rattle, not a loaded mesh
+    assert min(ref["back_flank_fraction"]) > 0.05
+    for key in stats:
+        for name in ("separation_fraction", "back_flank_fraction"):
+            np.testing.assert_allclose(stats[key][name], ref[name], atol=shaker.RATTLE_SEPARATION_ATOL,
+                                       err_msg=str(key))
+        np.testing.assert_allclose(stats[key]["impact_force_peak_N"], ref["impact_force_peak_N"],
+                                   rtol=shaker.RATTLE_PEAK_RTOL, err_msg=str(key))
