@@ -74,7 +74,7 @@ def register(subparsers) -> None:
     p.add_argument("--lumped-timestep", type=float, default=None, metavar="S",
                    help="lumped sdirk step, s (default 2e-5 s)")
     p.add_argument("--no-background", action="store_true",
-                   help="skip the paired run without the drive (half the work; no random part, no linear verdicts)")
+                   help="skip the paired run without the drive (half the work; the response then includes what the turning reducer makes without the drive)")
     add_support_crank_option(p, help="lumped support crank: free (13 DOF, as MuJoCo; default) or prescribed")
     p.add_argument("--lumped-stiffness-model", choices=MESH_STIFFNESS_MODELS, default=DEFAULT_LUMPED_STIFFNESS,
                    help=f"the lumped mesh (default {DEFAULT_LUMPED_STIFFNESS}: the tooth-pair model with its exact "
@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             recorders[solver] = _run_segments(design, case, segs, args)
         summary = shaker.summarise(design, case, drive, recorders, support_crank=args.lumped_support_crank,
-                                   linear=not args.no_background, lumped_options=lumped_options)
+                                   lumped_options=lumped_options)
         from reducer.units import rad_per_s_to_rpm
 
         summary.update(design=design.name, case=case_name, load_torque_N_m=case.load_torque_N_m,

@@ -15,7 +15,7 @@ from reducer import asd
 
 FIGURES = ("drive", "response")
 OUTPUT_NAMES = ("shaker.json", "report.md", "report.html", *(f"figures/{k}.png" for k in FIGURES))
-_STYLE = {"lumped": {"color": "tab:blue"}, "mbsim": {"color": "tab:red"}}
+_STYLE = {"lumped": {"color": "tab:blue", "lw": 2.0}, "mbsim": {"color": "tab:red", "lw": 0.8}}
 
 
 def _png(fig) -> bytes:
@@ -47,12 +47,12 @@ def plot_drive(summary: dict) -> bytes:
         fr = np.array(summary["frequency_hz"])
         pd = np.array(e["drive_psd_g2_per_hz"])
         keep = (fr >= table.f_min / 1.2) & (fr <= table.f_max * 1.2)
-        ax.plot(fr[keep], pd[keep], lw=0.8, alpha=0.8, label=f"{name} drive ({check['drive_grms']:.3g} grms, "
+        ax.plot(fr[keep], pd[keep], alpha=0.8, label=f"{name} drive ({check['drive_grms']:.3g} grms, "
                 f"check {'pass' if check['pass'] else 'FAIL'})", **_STYLE.get(name, {}))
         if check["bands"]:
             c = [b["centre_hz"] for b in check["bands"]]
             m = [b["measured_g2_per_hz"] for b in check["bands"]]
-            ax.plot(c, m, "o", ms=3, **_STYLE.get(name, {}))
+            ax.plot(c, m, "o", ms=3, color=_STYLE.get(name, {}).get("color"))
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("frequency (Hz)")
@@ -87,9 +87,10 @@ def plot_response(summary: dict) -> bytes:
         for name, e in summary["solvers"].items():
             psd = np.array(e.get("random_psd", e["psd"]))[:, j] / scale
             grms = e.get("random_response_grms", e["response_grms"])[c]
-            ax.plot(f[keep], psd[keep], lw=0.8, label=f"{name} ({grms:.3g})", **_STYLE.get(name, {}))
+            ax.plot(f[keep], psd[keep], label=f"{name} ({grms:.3g})", **_STYLE.get(name, {"lw": 0.8}))
         if "linear_psd" in summary:
             lin = np.array(summary["linear_psd"])[:, j] / scale
+            lin = np.where(lin > 0, lin, np.nan)  # zero outside the table: not drawn on the log axis
             ax.plot(f[keep], lin[keep], "k--", lw=1.0, label=f"linear H S H$^H$ ({summary['linear_grms'][c]:.3g})")
         ax.set_yscale("log")
         ax.set_xscale("log")
