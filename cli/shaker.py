@@ -74,7 +74,8 @@ def register(subparsers) -> None:
     p.add_argument("--lumped-timestep", type=float, default=None, metavar="S",
                    help="lumped sdirk step, s (default 2e-5 s)")
     p.add_argument("--no-background", action="store_true",
-                   help="skip the paired run without the drive (half the work; the response then includes what the turning reducer makes without the drive)")
+                   help="skip the paired run without the drive (half the work; the response then includes what the "
+                   "turning reducer makes without the drive: the mesh-frequency lines)")
     add_support_crank_option(p, help="lumped support crank: free (13 DOF, as MuJoCo; default) or prescribed")
     p.add_argument("--lumped-stiffness-model", choices=MESH_STIFFNESS_MODELS, default=DEFAULT_LUMPED_STIFFNESS,
                    help=f"the lumped mesh (default {DEFAULT_LUMPED_STIFFNESS}: the tooth-pair model with its exact "
