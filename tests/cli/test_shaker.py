@@ -64,3 +64,14 @@ def test_the_default_lumped_mesh_is_the_judged_lumped_column():
     from comparison import columns
 
     assert columns.judged_spec("lumped").option_dict()["stiffness_model"] == DEFAULT_LUMPED_STIFFNESS
+
+
+def test_a_foreign_report_in_out_is_refused_before_any_run_and_kept(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "report.md").write_text("my notes\n")
+    (out / "thesis.tex").write_text("x\n")
+    assert main(["shaker", *SHORT, "--out", str(out)]) == 2
+    assert "report.md" in capsys.readouterr().err
+    assert (out / "report.md").read_text() == "my notes\n"
+    assert sorted(p.name for p in out.iterdir()) == ["report.md", "thesis.tex"]
