@@ -165,6 +165,10 @@ def _short(summary: dict) -> dict:
     drop = {"psd", "random_psd", "drive_psd_g2_per_hz", "bands"}
     out = {k: v for k, v in summary.items() if k not in ("frequency_hz", "linear_psd")}
     out["solvers"] = {s: {k: v for k, v in e.items() if k not in drop} for s, e in summary["solvers"].items()}
+    for e in (out, *out["solvers"].values()):
+        for key in ("drive_check", "drive_synthesis_check"):
+            if key in e:
+                e[key] = {k: v for k, v in e[key].items() if k != "bands"}
     return out
 
 

@@ -401,6 +401,11 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
             entry["random_psd"] = pr.tolist()
             entry["random_response_grms"] = _named(names, asd.band_rms(f, pr, table.f_min, table.f_max))
         out["solvers"][name] = entry
+    # the drive itself over 16 s (every 1/6-octave band resolved), whatever the record: what the controller checks
+    # before a test; the solvers' rows check the stretch each one received
+    n16 = int(round(SYNTHESIS_CHECK_S * drive.sample_rate_hz))
+    out["drive_synthesis_check"] = {**asd.controller_check(drive.samples(0, n16), drive.sample_rate_hz, table),
+                                    "record_s": SYNTHESIS_CHECK_S}
     first_check = next(iter(out["solvers"].values()))["drive_check"]
     out["drive_grms"] = first_check["drive_grms"]
     out["response_grms"] = {s: e["response_grms"] for s, e in out["solvers"].items()}
@@ -438,6 +443,8 @@ def summarise(design, case, drive: asd.Drive, recorders: dict[str, Recorder], *,
     return out
 
 
+SYNTHESIS_CHECK_S = 16.0
+"""Drive time of the synthesis check: 1 s Welch segments, two lines or more in every band from 20 Hz."""
 LINEAR_RTOL = 0.10
 """Response grms against the linear prediction at a low level with load (issue 21)."""
 RATTLE_SEPARATION_ATOL = 0.02

@@ -120,10 +120,14 @@ def markdown(summary: dict) -> str:
              f"{summary['seed']}; table {summary['table_grms']:.4g} grms; load {summary['load_torque_N_m']:g} N m at "
              f"{summary['input_speed_rpm']:g} r/min; record {summary['record_s']:g} s in {summary['segments']} "
              "segment(s).", "", "## Drive check (+-1.5 dB per 1/6-octave band, grms within 3%)", "",
-             "| solver | drive grms | grms error | worst band (dB) | bands checked | not resolved | verdict |",
+             "| drive | drive grms | grms error | worst band (dB) | bands checked | not resolved | verdict |",
              "|---|---|---|---|---|---|---|"]
-    for s in solvers:
-        c = summary["solvers"][s]["drive_check"]
+    rows = [(f"{s} (its {summary['solvers'][s]['record_s']:g} s)", summary["solvers"][s]["drive_check"])
+            for s in solvers]
+    if "drive_synthesis_check" in summary:
+        rows.append((f"the drive's first {summary['drive_synthesis_check']['record_s']:g} s",
+                     summary["drive_synthesis_check"]))
+    for s, c in rows:
         lines.append(f"| {s} | {c['drive_grms']:.4g} | {100 * c['grms_relative_error']:+.2f}% | "
                      f"{_fmt(c['worst_band_deviation_db'])} | {len(c['bands'])} | {len(c['bands_not_resolved_hz'])} | "
                      f"{'pass' if c['pass'] else 'fail'} |")

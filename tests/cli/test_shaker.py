@@ -23,6 +23,8 @@ def test_a_short_run_writes_the_report_and_the_json_keys(tmp_path, capsys):
     assert summary["table_grms"] == pytest.approx(6.784 * 10 ** (-6 / 20), rel=1e-3)
     assert set(summary["response_grms"]["lumped"]) == {"W", "n1", "n2", "n3", "mesh_n1", "mesh_n2", "mesh_n3"}
     assert summary["load_torque_N_m"] == 0.0
+    assert summary["drive_synthesis_check"]["pass"]  # 16 s of the drive: every band resolved and within 1.5 dB
+    assert summary["drive_synthesis_check"]["bands_not_resolved_hz"] == []
     for name in ("shaker.json", "report.md", "report.html", "figures/drive.png", "figures/response.png"):
         assert (out / name).is_file(), name
     full = json.loads((out / "shaker.json").read_text())
