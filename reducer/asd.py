@@ -152,11 +152,11 @@ def read_asd_csv(path: str | Path) -> ASDTable:
     starting with ``#`` and a first row that is not numeric (a header) are skipped."""
     path = Path(path)
     try:
+        if path.stat().st_size > 1 << 20:  # before reading it
+            raise DesignError(f"--psd {str(path)!r}: larger than 1 MiB; an ASD table has a few dozen rows")
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise DesignError(f"--psd {str(path)!r}: cannot be read as a UTF-8 CSV file ({type(exc).__name__})") from None
-    if len(text) > 1 << 20:
-        raise DesignError(f"--psd {str(path)!r}: larger than 1 MiB; an ASD table has a few dozen rows")
     rows = []
     for j, row in enumerate(csv.reader(line for line in text.splitlines() if line.strip()
                                        and not line.lstrip().startswith("#"))):
