@@ -177,6 +177,7 @@ def _run_segments(design, case, segs, args):
 
     from comparison import shaker
     from studies import distributed
+    from studies.shaker import code_versions, run_segment_task
 
     h = 1.0 / segs[0].drive.sample_rate_hz
     total = sum(int(round(s.record_s / h)) for s in segs)
@@ -192,7 +193,8 @@ def _run_segments(design, case, segs, args):
     portable = distributed.portable(design)
     with distributed.interruptible(), distributed.open_client(spec) as client:
         distributed.wait_for_workers(client, spec)
-        futures = [client.submit(shaker.run_segment, portable, case, seg, pure=False) for seg in segs]
+        expected = code_versions(segs[0].solver, design)
+        futures = [client.submit(run_segment_task, portable, case, seg, expected, pure=False) for seg in segs]
         with tqdm(total=len(segs), unit="segment", desc=segs[0].solver, file=sys.stderr) as bar:
             def done(_j, _r) -> None:
                 bar.update(1)
