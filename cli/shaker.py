@@ -115,6 +115,20 @@ def _validate(args):
         ns.case = next(iter(load_design(args.design).cases))
     design, case_name, case = resolve_case(ns)
     drive = asd.Drive(table, level_db=float(args.level), axis=args.axis, seed=int(args.seed))
+    if "mbsim" in names and args.mbsim_timestep is not None:  # before any solver runs
+        per = (1.0 / drive.sample_rate_hz) / args.mbsim_timestep
+        if abs(per - round(per)) > 1e-6:
+            raise DesignError(f"--mbsim-timestep {args.mbsim_timestep:g}: not allowed; must divide the record "
+                              f"interval {1.0 / drive.sample_rate_hz:g} s (2e-5, 1e-5, 5e-6 s, ...)")
+        from mbsim import contacts
+        from mbsim.run import check_timestep
+        from reducer.errors import SolverError
+
+        cls = contacts.get(contacts.DEFAULT)
+        try:
+            check_timestep(design, args.mbsim_timestep, mesh_stiffness_N_per_m=cls.stiffness_bound(design, case))
+        except SolverError as exc:
+            raise DesignError(f"--mbsim-timestep {args.mbsim_timestep:g}: {exc}") from None
     settle = shaker.DEFAULT_SETTLE_S if args.drive_settle is None else args.drive_settle
     h = 1.0 / drive.sample_rate_hz
     if args.duration < 16 * 8 * h:

@@ -37,6 +37,7 @@ def test_a_short_run_writes_the_report_and_the_json_keys(tmp_path, capsys):
     (["--solvers", "lumped,adams"], "--solvers lumped,adams"),
     (["--seed", "-1"], "--seed -1"),
     (["--mbsim-timestep", "1e-3"], "--mbsim-timestep 0.001"),
+    (["--mbsim-timestep", "3e-5"], "must divide the record interval"),
     (["--psd", "nosuch.csv"], "--psd 'nosuch.csv'"),
 ])
 def test_bad_options_are_refused_in_one_line(tmp_path, capsys, argv, needle):
