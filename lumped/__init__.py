@@ -3,7 +3,8 @@
 Modules: :mod:`lumped.model` (coordinates, parameters, the one definition of the equations of motion, M/K/C),
 :mod:`lumped.stiffness` (harmonic and Ishikawa mesh stiffness), :mod:`lumped.modal` (Eq. 15-16; its named
 variants in :mod:`lumped.variants`),
-:mod:`lumped.solve` (RK45 reference, compiled SDIRK fast path, the run contract, steady statistics),
+:mod:`lumped.solve` (the run contract, steady statistics), :mod:`lumped.integrators` (the integrators by name:
+RK45 reference, compiled SDIRK fast path, LSODA, Radau), :mod:`lumped.compiled` (the numba twins),
 :mod:`lumped.plots` (figures from result files).
 
 Imports reducer only; never mbsim, never comparison.

@@ -59,7 +59,19 @@ from reducer.ltca import PAIR_MAX_CONTACTS, PAIR_SLACK_SAFETY, PAIR_WINDOW_TEETH
 from reducer.mesh import damping_per_stiffness, mesh_damping  # shared with mbsim; re-exported
 from reducer.tooth_contact import N_COLUMNS
 
-STIFFNESS_MODELS = {"constant": 0, "harmonic": 1, "ishikawa": 2, "ltca_linear": 3, "ltca": 4}
+STIFFNESS_CONSTANT = 0
+"""``ModelParams.stiff_model`` codes: ``k_p`` throughout."""
+STIFFNESS_HARMONIC = 1
+"""Eq. 9 (corrected): ``k_p (1 + sum_j A_j sin(j psi + phi_m))``."""
+STIFFNESS_ISHIKAWA = 2
+"""The Ishikawa table over one mesh cycle (``k_table``, ``n_table``)."""
+STIFFNESS_LTCA_LINEAR = 3
+"""The LTCA linearised about the case's load: the tables of model 2 and the loaded-TE excitation ``te_table``."""
+STIFFNESS_LTCA = 4
+"""The LTCA's tooth pairs at the state (:func:`reducer.ltca.mesh_forces`, ``pair_geometry``, ``pair_compliance``)."""
+STIFFNESS_MODELS = {"constant": STIFFNESS_CONSTANT, "harmonic": STIFFNESS_HARMONIC, "ishikawa": STIFFNESS_ISHIKAWA,
+                    "ltca_linear": STIFFNESS_LTCA_LINEAR, "ltca": STIFFNESS_LTCA}
+"""``stiffness_model`` name -> ``ModelParams.stiff_model`` code (an int: the compiled code branches on it)."""
 DAMPING_MODELS = MESH_DAMPING_MODELS
 SUPPORT_CRANK_MODES = {"prescribed": 0, "free": 1}
 """``support_crank`` option: the paper's 12 DOF with both cranks prescribed (default), or the free support crank."""

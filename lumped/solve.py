@@ -1,20 +1,11 @@
 """Time integration of the 12-DOF model (and its 13-DOF free-support-crank variant) and the run contract.
 
-Integrators (registry :data:`METHODS`, like scipy's ``METHODS``):
-
-``"rk45"``
-    The reference: ``scipy.integrate.solve_ivp`` RK45 (the paper's method) with the Python/numpy right-hand
-    side :func:`lumped.model.rhs`. Explicit, so its step is stability-limited by the bearing damping
-    (largest real eigenvalue of the linearised first-order system about -7.5e5 1/s for the paper's design,
-    i.e. steps of a few microseconds).
-``"sdirk"`` (the fast path, default)
-    A two-stage, L-stable, stiffly accurate SDIRK method of order 2 (Alexander 1977; gamma = 1 - 1/sqrt 2)
-    compiled with numba over the *same* :func:`lumped.model.rhs` source. Fixed substeps per output sample;
-    simplified Newton with a finite-difference Jacobian refreshed every ``jac_every`` steps (and whenever
-    Newton is slow); a small LU with partial pivoting written out here (numba has no scipy.linalg).
-``"lsoda"``, ``"radau"``
-    scipy's stiff integrators with the compiled RHS (and compiled finite-difference Jacobian), for comparison
-    by measurement (benchmarks/lumped_speed.py); their per-step Python overhead keeps them slower than sdirk.
+Integrators: :data:`METHODS` maps each name of :mod:`lumped.integrators.registry` to its integrator (scipy's
+``METHODS`` is the model: one module per method under :mod:`lumped.integrators`, one mapping): ``"sdirk"`` (the fast
+path, default: a two-stage L-stable SDIRK compiled with numba over the same :func:`lumped.model.rhs` source,
+:mod:`lumped.integrators.sdirk`), ``"rk45"`` (the reference: scipy's RK45, the paper's method, with the numpy
+right-hand side), ``"lsoda"`` and ``"radau"`` (scipy's stiff integrators with the compiled right-hand side and
+Jacobian), :mod:`lumped.integrators.scipy_ivp`.
 
 Output is sampled at a fixed rate, ``sample_rate_hz`` (default 20 kHz: 114 samples per mesh period at
 164.75 r/min, 52 at 360 r/min, and a Nyquist frequency of 10 kHz above the highest natural frequency of the
@@ -33,241 +24,24 @@ import logging
 import math
 import time as _time
 
-import numba
 import numpy as np
 
 from lumped import model
-from reducer import jitcache
+from lumped.compiled import jacobian_compiled, postprocess_compiled, rhs_compiled  # noqa: F401 - re-exported
+from lumped.integrators import registry
+from lumped.integrators.base import Integrator
 from reducer import kinematics as kin
-from reducer.errors import DesignError, SolverError
+from reducer.errors import DesignError
 from reducer.results import make_result
-
-jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 log = logging.getLogger(__name__)
 
-METHODS = ("sdirk", "rk45", "lsoda", "radau")
-DEFAULT_METHOD = "sdirk"
+METHODS: dict[str, Integrator] = {name: registry.load(name)() for name in registry.names()}
+"""Integrator by name (:mod:`lumped.integrators.registry`, the one place an integrator is added)."""
+DEFAULT_METHOD = registry.DEFAULT
 DEFAULT_SAMPLE_RATE_HZ = 20_000.0
 DEFAULT_MAX_STEP_S = 1.0 / (2 * DEFAULT_SAMPLE_RATE_HZ)  # sdirk: 2 steps per sample at the default rate
 SETTLING_TIME_CONSTANTS = 10.0
-MAX_HALVINGS = 12
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# Compiled kernels (numba) over the one definition in lumped.model
-# ---------------------------------------------------------------------------------------------------------------
-
-
-@numba.njit(cache=True)
-def rhs_compiled(t, y, p):
-    """Compiled twin of :func:`lumped.model.rhs` (same source)."""
-    return model.rhs(t, y, p)
-
-
-@numba.njit(cache=True)
-def _fd_jacobian(t, y, f0, p, scale):
-    n = y.size
-    J = np.empty((n, n))
-    yp = y.copy()
-    for j in range(n):
-        h = 1e-7 * max(abs(y[j]), scale[j])
-        yp[j] = y[j] + h
-        f1 = model.rhs(t, yp, p)
-        for i in range(n):
-            J[i, j] = (f1[i] - f0[i]) / h
-        yp[j] = y[j]
-    return J
-
-
-@numba.njit(cache=True)
-def jacobian_compiled(t, y, p, scale):
-    """Finite-difference Jacobian d rhs / d y, shape (2 n_dof, 2 n_dof)."""
-    return _fd_jacobian(t, y, model.rhs(t, y, p), p, scale)
-
-
-@numba.njit(cache=True)
-def _lu_factor(A):
-    n = A.shape[0]
-    LU = A.copy()
-    piv = np.arange(n)
-    for k in range(n):
-        m = k
-        big = abs(LU[k, k])
-        for i in range(k + 1, n):
-            if abs(LU[i, k]) > big:
-                big = abs(LU[i, k])
-                m = i
-        if m != k:
-            for j in range(n):
-                tmp = LU[k, j]
-                LU[k, j] = LU[m, j]
-                LU[m, j] = tmp
-            tmp_i = piv[k]
-            piv[k] = piv[m]
-            piv[m] = tmp_i
-        d = LU[k, k]
-        for i in range(k + 1, n):
-            LU[i, k] /= d
-            f = LU[i, k]
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    LU[i, j] -= f * LU[k, j]
-    return LU, piv
-
-
-@numba.njit(cache=True)
-def _lu_solve(LU, piv, b):
-    n = b.size
-    x = np.empty(n)
-    for i in range(n):
-        x[i] = b[piv[i]]
-    for i in range(n):
-        s = x[i]
-        for j in range(i):
-            s -= LU[i, j] * x[j]
-        x[i] = s
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for j in range(i + 1, n):
-            s -= LU[i, j] * x[j]
-        x[i] = s / LU[i, i]
-    return x
-
-
-@numba.njit(cache=True)
-def _iteration_matrix(t, y, p, gh, scale):
-    J = jacobian_compiled(t, y, p, scale)
-    n = y.size
-    A = -gh * J
-    for i in range(n):
-        A[i, i] += 1.0
-    return _lu_factor(A)
-
-
-@numba.njit(cache=True)
-def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton):
-    """Solve K = f(t, base + gh K) by simplified Newton; returns (K, iterations, converged)."""
-    n = y.size
-    for it in range(max_newton):
-        ys = base + gh * K
-        G = K - model.rhs(t, ys, p)
-        dK = _lu_solve(LU, piv, -G)
-        K = K + dK
-        err = 0.0
-        for i in range(n):
-            e = abs(gh * dK[i]) / wscale[i]
-            if e > err:
-                err = e
-        if err < tol:
-            return K, it + 1, True
-    return K, max_newton, False
-
-
-@numba.njit(cache=True)
-def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q):
-    """Integrate from t_out[0] with y0; returns (Y (n_out, n), status, t_stop, steps, jac_evals).
-
-    ``n_sub`` nominal steps per output interval. A step whose Newton iteration fails even with a fresh
-    Jacobian is halved (down to 2^-MAX_HALVINGS of the nominal step; the kinks of the dead zones need this)
-    and grows back by doubling. status 0 ok, 1 non-finite state, 2 runaway (|q| above ``limit_q``),
-    3 Newton failed at the smallest step; on status 1 and 2 the last row of Y is the diverged state at t_stop.
-    ``scale`` (n,): typical magnitudes (floor of the error weights).
-    """
-    n = y0.size
-    n_dof = n // 2
-    n_out = t_out.size
-    Y = np.empty((n_out, n))
-    Y[0] = y0
-    y = y0.copy()
-    g = 1.0 - math.sqrt(0.5)
-    t = t_out[0]
-    h_nom = (t_out[1] - t_out[0]) / n_sub if n_out > 1 else 0.0
-    hh = h_nom
-    LU, piv = _iteration_matrix(t, y, p, g * hh, scale)
-    h_lu = hh
-    since_jac = 0
-    steps = 0
-    jac_evals = 1
-    K1 = model.rhs(t, y, p)
-    wscale = np.empty(n)
-    for k in range(1, n_out):
-        t_end = t_out[k]
-        h_nom = (t_out[k] - t_out[k - 1]) / n_sub
-        hh = min(hh, h_nom)
-        while t_end - t > 1e-9 * h_nom:
-            h = min(hh, t_end - t)
-            if t_end - t - h < 1e-6 * h_nom:
-                h = t_end - t
-            for i in range(n):
-                wscale[i] = rtol * max(abs(y[i]), scale[i])
-            ok = False
-            for attempt in range(2):
-                if since_jac >= jac_every or attempt == 1 or abs(h - h_lu) > 1e-12 * h_nom:
-                    LU, piv = _iteration_matrix(t, y, p, g * h, scale)
-                    h_lu = h
-                    since_jac = 0
-                    jac_evals += 1
-                K1s, it1, c1 = _stage(t + g * h, y, y, K1, g * h, LU, piv, p, wscale, 1.0, max_newton)
-                if not c1:
-                    continue
-                base = y + h * (1.0 - g) * K1s
-                K2, it2, c2 = _stage(t + h, y, base, K1s, g * h, LU, piv, p, wscale, 1.0, max_newton)
-                if not c2:
-                    continue
-                ok = True
-                if it1 + it2 > 6:
-                    since_jac = jac_every  # refresh next step
-                break
-            if not ok:
-                hh = 0.5 * h
-                if hh < h_nom / 2.0**MAX_HALVINGS:
-                    return Y[:k], 3, t, steps, jac_evals
-                continue
-            y = base + h * g * K2
-            K1 = K2
-            t += h
-            steps += 1
-            since_jac += 1
-            if hh < h_nom:
-                hh = min(2.0 * hh, h_nom)
-            for i in range(n):
-                if not math.isfinite(y[i]):
-                    Y[k] = y  # the diverged state, so that the message names where it went
-                    return Y[: k + 1], 1, t, steps, jac_evals
-            for i in range(n_dof):
-                if abs(y[i]) > limit_q[i]:
-                    Y[k] = y  # the diverged state, so that the message names where it went
-                    return Y[: k + 1], 2, t, steps, jac_evals
-        t = t_end
-        Y[k] = y
-    return Y, 0, t, steps, jac_evals
-
-
-@numba.njit(cache=True)
-def postprocess_compiled(t, Y, p):
-    """Force elements and accelerations at each sample: shapes (n_t, N), (n_t, N), (n_t, 1+2N, 2), (n_t, N),
-    (n_t, n_dof), (n_t, N, 3) (each mesh's force and torque on W)."""
-    n_t = t.size
-    n = p.n_plates
-    n_dof = model.dof_count(p)
-    mesh_f = np.empty((n_t, n))
-    mesh_d = np.empty((n_t, n))
-    bear = np.empty((n_t, 1 + 2 * n, 2))
-    cont = np.empty((n_t, n))
-    acc = np.empty((n_t, n_dof))
-    mesh_w = np.empty((n_t, n, 3))
-    for k in range(n_t):
-        q = Y[k, :n_dof].copy()
-        v = Y[k, n_dof:].copy()
-        gen, f, d, b, c, w = model.evaluate(t[k], q, v, p)
-        mesh_f[k] = f
-        mesh_d[k] = d
-        bear[k] = b
-        cont[k] = c
-        mesh_w[k] = w
-        acc[k] = model.acceleration(t[k], q, v, p)
-    return mesh_f, mesh_d, bear, cont, acc, mesh_w
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -316,65 +90,6 @@ def steady_start(design, case, **model_options) -> float:
     return min(case.ramp_time_s + settling_time(p), 0.5 * case.duration_s)
 
 
-def _check_divergence(status: int, t_stop: float, y: np.ndarray | None, p: model.ModelParams) -> None:
-    if status == 0:
-        return
-    names = model.dof_names(p.n_plates, support_crank=model.support_crank_name(p))
-    where = ""
-    if y is not None:
-        n = len(names)
-        bad = np.flatnonzero(~np.isfinite(y))
-        if bad.size:  # the first coordinate (or rate) that became non-finite
-            j = int(bad[0])
-            where = f"; first non-finite: {names[j] if j < n else 'the rate of ' + names[j - n]}"
-        else:
-            ratio = np.abs(y[:n]) / runaway_limits(p)
-            j = int(np.argmax(ratio))
-            where = f"; largest deviation in {names[j]} = {y[j]:.3g} ({ratio[j]:.3g} x its runaway bound)"
-    reason = {1: "the state became non-finite (NaN/inf)", 2: "the motion ran away (deviation beyond "
-              "the eccentricity or one tooth pitch)", 3: "the implicit solver's Newton iteration failed"}[status]
-    raise SolverError(f"lumped run diverged at t = {t_stop:.6g} s: {reason}{where}")
-
-
-def _scipy_integrate(method: str, fun, jac, t_out: np.ndarray, y0: np.ndarray, *, rtol: float, atol: np.ndarray,
-                     limits: np.ndarray, p: model.ModelParams, bar) -> tuple[np.ndarray, int]:
-    """Step a scipy OdeSolver and sample its dense output at ``t_out``; returns (Y (n_t, n), rhs calls).
-
-    Divergence is judged on *accepted* steps only (an explicit method's rejected trial stages may be far off).
-    """
-    from scipy.integrate import LSODA, RK45, Radau
-
-    cls = {"rk45": RK45, "lsoda": LSODA, "radau": Radau}[method]
-    kw = {"jac": jac} if jac is not None else {}
-    solver = cls(fun, float(t_out[0]), y0, float(t_out[-1]), rtol=rtol, atol=atol, **kw)
-    n_dof = y0.size // 2
-    Y = np.empty((t_out.size, y0.size))
-    Y[0] = y0
-    k = 1
-    while k < t_out.size:
-        msg = solver.step()
-        if solver.status == "failed":
-            raise SolverError(f"lumped run ({method}) failed at t = {solver.t:.6g} s: {msg}")
-        y = solver.y
-        if not np.all(np.isfinite(y)):
-            _check_divergence(1, solver.t, y, p)
-        if np.any(np.abs(y[:n_dof]) > limits):
-            _check_divergence(2, solver.t, y, p)
-        j = k
-        while j < t_out.size and t_out[j] <= solver.t:
-            j += 1
-        if j > k:
-            dense = solver.dense_output()
-            Y[k:j] = dense(t_out[k:j]).T
-            if bar is not None:
-                bar.update(t_out[j - 1] - t_out[k - 1])
-            k = j
-        if solver.status == "finished" and k < t_out.size:
-            Y[k:] = solver.y
-            k = t_out.size
-    return Y, int(solver.nfev)
-
-
 # ---------------------------------------------------------------------------------------------------------------
 # Integrate
 # ---------------------------------------------------------------------------------------------------------------
@@ -392,17 +107,21 @@ def integrate(
     max_newton: int = 8,
     progress: bool = False,
 ) -> tuple[np.ndarray, dict]:
-    """Integrate the model over the sample times ``t_out`` (n_t,); returns (Y (n_t, 2 n_dof), info).
+    """Integrate the model over the sample times ``t_out`` (n_t,) with the integrator ``METHODS[method]``; returns
+    (Y (n_t, 2 n_dof), info).
 
-    ``rtol``: the relative tolerance (rk45/lsoda/radau; for sdirk the Newton tolerance), defaults 1e-6 for
-    the scipy methods and 1e-6 for sdirk. ``substeps``: sdirk steps per output sample.
+    ``rtol``: the relative tolerance (rk45/lsoda/radau; for sdirk the Newton tolerance), default the integrator's
+    (1e-6 for each). ``substeps``, ``jac_every``, ``max_newton``: sdirk's steps per output sample, steps per
+    Jacobian and Newton iterations per stage.
     """
-    if method not in METHODS:
-        raise DesignError(f"lumped solver method {method!r} is not allowed; one of {METHODS}")
-    if method == "rk45" and p.stiff_model == model.STIFFNESS_MODELS["ltca"]:
-        raise DesignError("lumped solver method 'rk45' is not allowed with stiffness_model 'ltca': its Python "
+    integrator = METHODS.get(method) if isinstance(method, str) else None
+    if integrator is None:
+        raise DesignError(f"lumped solver method {method!r} is not allowed; one of {tuple(METHODS)}")
+    if not integrator.compiled_rhs and p.stiff_model == model.STIFFNESS_LTCA:
+        compiled = ", ".join(n for n, m in METHODS.items() if m.compiled_rhs)
+        raise DesignError(f"lumped solver method {method!r} is not allowed with stiffness_model 'ltca': its Python "
                           "right-hand side evaluates every tooth pair in Python at microsecond steps (hours); use "
-                          "sdirk, lsoda or radau (compiled)")
+                          f"{compiled} (compiled)")
     t_out = np.ascontiguousarray(t_out, dtype=float)
     n_dof = model.dof_count(p)
     y0 = np.zeros(2 * n_dof) if y0 is None else np.ascontiguousarray(y0, dtype=float)
@@ -417,49 +136,22 @@ def integrate(
         bar = tqdm(total=t_end - t_out[0], unit="s sim", desc=f"lumped {method}", leave=False,
                    bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} s [{elapsed}<{remaining}]")
     t0 = _time.perf_counter()
-    compiling = bar is not None and method == "sdirk" and not sdirk_integrate.signatures
+    compiling = bar is not None and integrator.first_use_compiles()
     if compiling:  # the first call compiles (or loads from numba's cache): say so instead of a bar stuck at 0%
         bar.set_description_str(f"lumped {method}: compiling the solver (first use, up to ~20 s)")
+
+    def advance(dt: float) -> None:
+        nonlocal compiling
+        if compiling:
+            bar.set_description_str(f"lumped {method}")
+            compiling = False
+        bar.update(dt)
+
     try:
-        if method == "sdirk":
-            rtol = 1e-6 if rtol is None else rtol
-            if substeps < 1:
-                raise DesignError(f"substeps: {substeps} is not allowed; must be an integer >= 1")
-            chunks = np.array_split(np.arange(t_out.size), min(200, max(1, t_out.size // 50)))
-            Y = np.empty((t_out.size, 2 * n_dof))
-            Y[0] = y0
-            y = y0
-            steps = jac_evals = 0
-            for idx in chunks:
-                lo = max(idx[0] - 1, 0)
-                seg = t_out[lo : idx[-1] + 1]
-                if seg.size < 2:
-                    continue
-                Ys, status, t_stop, s, je = sdirk_integrate(
-                    y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits
-                )
-                steps += s
-                jac_evals += je
-                if status != 0:
-                    _check_divergence(status, t_stop, Ys[-1] if len(Ys) else y, p)
-                Y[lo : idx[-1] + 1] = Ys
-                y = Ys[-1].copy()
-                if bar is not None:
-                    if compiling:
-                        bar.set_description_str(f"lumped {method}")
-                        compiling = False
-                    bar.update(seg[-1] - seg[0])
-            info.update(steps=steps, jacobians=jac_evals, substeps=substeps, rtol=rtol)
-        else:
-            rtol = 1e-6 if rtol is None else rtol
-            atol = 1e-3 * rtol * scale
-            if method == "rk45":
-                fun, jac = (lambda t, y: model.rhs(t, y, p)), None
-            else:
-                fun, jac = (lambda t, y: rhs_compiled(t, y, p)), (lambda t, y: jacobian_compiled(t, y, p, scale))
-            Y, nfev = _scipy_integrate(method, fun, jac, t_out, y0, rtol=rtol, atol=atol, limits=limits, p=p,
-                                       bar=bar)
-            info.update(rhs_evaluations=nfev, rtol=rtol)
+        Y, done = integrator.integrate(p, t_out, y0, rtol=integrator.default_rtol if rtol is None else rtol,
+                                       scale=scale, limits=limits, advance=None if bar is None else advance,
+                                       substeps=substeps, jac_every=jac_every, max_newton=max_newton)
+        info.update(done)
     finally:
         if bar is not None:
             bar.close()
