@@ -140,8 +140,7 @@ class ModelParams(NamedTuple):
     k_mesh: float  # mean mesh stiffness k_p, N/m
     c_mesh: float  # mesh damping, N s/m
     b_h: float  # half backlash (Eq. 8), m
-    stiff_model: int  # 0 constant, 1 harmonic (Eq. 9), 2 tabulated (Ishikawa), 3 tabulated with TE (LTCA
-    # linearised), 4 the LTCA's tooth pairs at the state (reducer.ltca.mesh_forces)
+    stiff_model: int  # one of STIFFNESS_MODELS' codes: STIFFNESS_CONSTANT ... STIFFNESS_LTCA
     harmonics: np.ndarray  # (n_h,) A_j / k_p of Eq. 9
     phi_m: float  # phase of Eq. 9, rad
     k_table: np.ndarray  # (n_tab,) k / k_p over one mesh cycle (model 2), uniform in mesh phase [0, 2 pi)
@@ -336,10 +335,10 @@ def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
         values[key] = int(values[key])
     if values["support_free"] not in SUPPORT_CRANK_MODES.values():
         raise DesignError(f"support_free: {values['support_free']} is not allowed; one of (0, 1)")
-    if values["stiff_model"] == STIFFNESS_MODELS["ltca"] and (values["pair_geometry"] is None
+    if values["stiff_model"] == STIFFNESS_LTCA and (values["pair_geometry"] is None
                                                            or values["pair_compliance"] is None):
-        raise DesignError("stiff_model 4 (ltca) needs pair_geometry and pair_compliance (None: these params were "
-                          "built for another mesh model); build them with stiffness_model='ltca'")
+        raise DesignError(f"stiff_model {STIFFNESS_LTCA} (ltca) needs pair_geometry and pair_compliance (None: these "
+                          "params were built for another mesh model); build them with stiffness_model='ltca'")
     if values["te_phase"].size != values["n_plates"]:
         raise DesignError(f"te_phase: {values['te_phase'].size} values; must give one per plate "
                           f"(n_plates = {values['n_plates']})")
@@ -375,12 +374,12 @@ def ramp3(t, ramp_time):
 @register_jitable(_nrt=False)
 def mesh_stiffness_factor(p, psi):
     """k_i / k_p at mesh phase psi (rad): 1, Eq. 9 corrected (sum_j A_j sin(j psi + phi_m)) or the table."""
-    if p.stiff_model == 1:
+    if p.stiff_model == STIFFNESS_HARMONIC:
         f = 1.0
         for j in range(p.harmonics.size):
             f += p.harmonics[j] * math.sin((j + 1) * psi + p.phi_m)
         return f
-    if p.stiff_model == 2 or p.stiff_model == 3:
+    if p.stiff_model == STIFFNESS_ISHIKAWA or p.stiff_model == STIFFNESS_LTCA_LINEAR:
         return periodic_table(p.k_table, psi)[0]
     return 1.0
 
@@ -400,7 +399,7 @@ def periodic_table(table, psi):
 @register_jitable(_nrt=False)
 def mesh_pairs(p, psi):
     """Number of tooth pairs in contact at mesh phase psi (the Ishikawa or LTCA table; 1 for the other models)."""
-    if p.stiff_model == 2 or p.stiff_model == 3:
+    if p.stiff_model == STIFFNESS_ISHIKAWA or p.stiff_model == STIFFNESS_LTCA_LINEAR:
         n_tab = p.n_table.size
         j0 = int(math.floor((psi / (2.0 * math.pi)) % 1.0 * n_tab)) % n_tab
         return p.n_table[j0]
@@ -464,10 +463,13 @@ def evaluate(t, q, v, p):
     is open; contacts carrying load for the tooth-pair mesh), ``mesh_w`` (N, 3) each mesh's force on W (x, y; N)
     and torque on W about its axis (N m). With the free support crank ``gen[-1]`` is the torque of the support
     bearings on the support crank.
+
+    The sections: the output bearings and the load (:func:`_output_forces`), then per plate its mesh
+    (:func:`_mesh_deflection`, then :func:`_tooth_pair_mesh` or :func:`_line_of_action_mesh`) and its two bearings
+    (:func:`_plate_bearings`). Each adds its forces to ``gen`` and writes its own force elements.
     """
     n = p.n_plates
     n_dof = dof_count(p)
-    i_s = n_dof - 1  # the support crank's coordinate (used only when p.support_free == 1)
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si
     w_c = p.omega_c * s
@@ -478,8 +480,23 @@ def evaluate(t, q, v, p):
     bearing = np.zeros((1 + 2 * n, 2))
     law = np.zeros(6)
     mesh_w = np.zeros((n, 3))
-    table = np.empty((PAIR_MAX_CONTACTS if p.stiff_model == 4 else 1, N_COLUMNS))
-    # output shaft bearings
+    table = np.empty((PAIR_MAX_CONTACTS if p.stiff_model == STIFFNESS_LTCA else 1, N_COLUMNS))
+    _output_forces(q, v, p, s, gen, bearing)
+    for i in range(n):
+        phase = 2.0 * math.pi * i / n
+        nx, ny, delta, ddelta, e, de, psi = _mesh_deflection(i, q, v, p, th_c, w_c, phase)
+        if p.stiff_model == STIFFNESS_LTCA:
+            _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, table, law, gen, mesh_f, contacts, mesh_w)
+        else:
+            _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w)
+        mesh_d[i] = delta - e
+        _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing)
+    return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
+
+
+@register_jitable(inline='always')
+def _output_forces(q, v, p, s, gen, bearing):
+    """The output shaft's bearings on ``(x_w, y_w)`` (``bearing[0]``) and the ramped load torque ``+T s`` on W."""
     fx, fy, on = _radial_dead_zone(q[0], q[1], p.clr_out)
     bx = -p.k_out * fx - on * p.c_out * v[0]
     by = -p.k_out * fy - on * p.c_out * v[1]
@@ -488,106 +505,127 @@ def evaluate(t, q, v, p):
     gen[0] += bx
     gen[1] += by
     gen[2] += p.t_load * s
-    two_pi = 2.0 * math.pi
-    for i in range(n):
-        j = 3 + 3 * i
-        phase = two_pi * i / n
-        beta = th_c + phase + math.pi - p.alpha_w
-        sb = math.sin(beta)
-        cb = math.cos(beta)
-        nx = sb
-        ny = -cb
-        rx = q[j] - q[0]
-        ry = q[j + 1] - q[1]
-        delta = nx * rx + ny * ry + p.rb1 * q[2] - p.rb2 * q[j + 2]
-        # d/dt of delta, including the turning of n_i (dn/dbeta = (cos beta, sin beta), dbeta/dt = omega)
-        ddelta = (
-            nx * (v[j] - v[0]) + ny * (v[j + 1] - v[1]) + w_c * (cb * rx + sb * ry)
-            + p.rb1 * v[2] - p.rb2 * v[j + 2]
-        )
-        arg = p.z2 * th_c + p.te_phase[i]
-        e = p.te_amp * math.sin(arg)
-        de = p.te_amp * p.z2 * w_c * math.cos(arg)
-        psi = p.z2 * th_c + p.z1 * phase
-        if p.stiff_model == 3:
-            e_t, de_t = periodic_table(p.te_table, psi)
-            e += e_t
-            de += de_t * p.z2 * w_c
-        if p.stiff_model == 4:
-            # the LTCA's tooth pairs at the state: exact gaps, pair compliance, damping per pair (reducer.ltca);
-            # Eq. 7's TE enters as a turn -e / r_b1 of W
-            ph = th_c + phase
-            cph, sph = math.cos(ph), math.sin(ph)
-            th1 = p.ratio * th_c + q[2] - e / p.rb1
-            x2, y2, th2 = p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2]
-            st = p.pair_state[i]
-            acc = -1.0
-            if st[6] >= 0.0:  # the exact skipping (off when acc < 0)
-                if st[7] > 0.0:
-                    st[6] += PAIR_SLACK_SAFETY * mesh_travel(st, q[0], q[1], th1, x2, y2, th2, p.pair_reach)
-                else:  # first call: every tooth examined
-                    p.pair_slack[i, :, :] = 0.0
-                    st[6] = 0.0
-                    st[7] = 1.0
-                acc = st[6]
-            st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
-            pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1],
-                        p.ratio * w_c + v[2] - de / p.rb1, x2, y2, th2,
-                        -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
-                        PAIR_WINDOW_TEETH, p.mesh_beta, table, law, p.pair_slack[i], acc)
-            mesh_f[i] = law[4]
-            contacts[i] = law[5]
-            mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
-            gen[0] += law[0]
-            gen[1] += law[1]
-            gen[2] += law[2]
-            gen[j] -= law[0]
-            gen[j + 1] -= law[1]
-            gen[j + 2] += law[3]
-        else:
-            f, on = _dead_zone(delta - e, p.b_h)
-            k = p.k_mesh * mesh_stiffness_factor(p, psi)
-            force = k * f + on * p.c_mesh * (ddelta - de)
-            contacts[i] = on * mesh_pairs(p, psi)
-            mesh_f[i] = force
-            mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = force * nx, force * ny, -p.rb1 * force
-            gen[0] += force * nx
-            gen[1] += force * ny
-            gen[2] -= p.rb1 * force
-            gen[j] -= force * nx
-            gen[j + 1] -= force * ny
-            gen[j + 2] += p.rb2 * force
-        mesh_d[i] = delta - e
-        # the plate's two bearings: input hole at +l_b, support hole at -l_b
-        for side in range(2):
-            sgn = 1.0 - 2.0 * side
-            dx = q[j]
-            dy = q[j + 1] + sgn * p.lb * q[j + 2]
-            vx = v[j]
-            vy = v[j + 1] + sgn * p.lb * v[j + 2]
-            sp = 0.0
-            cp = 0.0
-            if side == 1 and p.support_free == 1:
-                # support pin displaced by a_w phi_s (-sin phi_i, cos phi_i); relative deviation hole - pin
-                phi = th_c + phase
-                sp = math.sin(phi)
-                cp = math.cos(phi)
-                dx += p.a_w * q[i_s] * sp
-                dy -= p.a_w * q[i_s] * cp
-                vx += p.a_w * (v[i_s] * sp + w_c * q[i_s] * cp)
-                vy -= p.a_w * (v[i_s] * cp - w_c * q[i_s] * sp)
-            fx, fy, on_b = _radial_dead_zone(dx, dy, p.clr_pb)
-            bx = -p.k_pb * fx - on_b * p.c_pb * vx
-            by = -p.k_pb * fy - on_b * p.c_pb * vy
-            bearing[1 + 2 * i + side, 0] = bx
-            bearing[1 + 2 * i + side, 1] = by
-            gen[j] += bx
-            gen[j + 1] += by
-            gen[j + 2] += sgn * p.lb * by
-            if side == 1 and p.support_free == 1:
-                # the reaction -B on the pin, through the pin's virtual displacement a_w (-sin, cos) d phi_s
-                gen[i_s] += p.a_w * (bx * sp - by * cp)
-    return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
+
+
+@register_jitable(inline='always')
+def _mesh_deflection(i, q, v, p, th_c, w_c, phase):
+    """Plate i's mesh along its line of action: ``(nx, ny, delta, d delta/dt, e, de/dt, psi)``, the line's
+    normal ``n_i``, the compression ``delta_i`` and its rate (with the turning of ``n_i``), the TE excitation
+    ``e_i`` of Eq. 7 (plus the loaded TE of the LTCA linearisation) and its rate, and the mesh phase ``psi``."""
+    j = 3 + 3 * i
+    beta = th_c + phase + math.pi - p.alpha_w
+    sb = math.sin(beta)
+    cb = math.cos(beta)
+    nx = sb
+    ny = -cb
+    rx = q[j] - q[0]
+    ry = q[j + 1] - q[1]
+    delta = nx * rx + ny * ry + p.rb1 * q[2] - p.rb2 * q[j + 2]
+    # d/dt of delta, including the turning of n_i (dn/dbeta = (cos beta, sin beta), dbeta/dt = omega)
+    ddelta = (
+        nx * (v[j] - v[0]) + ny * (v[j + 1] - v[1]) + w_c * (cb * rx + sb * ry)
+        + p.rb1 * v[2] - p.rb2 * v[j + 2]
+    )
+    arg = p.z2 * th_c + p.te_phase[i]
+    e = p.te_amp * math.sin(arg)
+    de = p.te_amp * p.z2 * w_c * math.cos(arg)
+    psi = p.z2 * th_c + p.z1 * phase
+    if p.stiff_model == STIFFNESS_LTCA_LINEAR:
+        e_t, de_t = periodic_table(p.te_table, psi)
+        e += e_t
+        de += de_t * p.z2 * w_c
+    return nx, ny, delta, ddelta, e, de, psi
+
+
+@register_jitable(inline='always')
+def _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w):
+    """Eq. 6-9: ``F_i = k_i(psi) f_bh(delta_i - e_i) + c_m (d delta_i/dt - d e_i/dt)`` along ``n_i`` (+ on W,
+    - on the plate; torques ``-r_b1 F_i`` on W, ``+r_b2 F_i`` on the plate)."""
+    j = 3 + 3 * i
+    f, on = _dead_zone(delta - e, p.b_h)
+    k = p.k_mesh * mesh_stiffness_factor(p, psi)
+    force = k * f + on * p.c_mesh * (ddelta - de)
+    contacts[i] = on * mesh_pairs(p, psi)
+    mesh_f[i] = force
+    mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = force * nx, force * ny, -p.rb1 * force
+    gen[0] += force * nx
+    gen[1] += force * ny
+    gen[2] -= p.rb1 * force
+    gen[j] -= force * nx
+    gen[j + 1] -= force * ny
+    gen[j + 2] += p.rb2 * force
+
+
+@register_jitable(inline='always')
+def _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, table, law, gen, mesh_f, contacts, mesh_w):
+    """The LTCA's tooth pairs at the state (reducer.ltca.mesh_forces): exact gaps, pair compliance, damping per
+    pair; Eq. 7's TE enters as a turn ``-e / r_b1`` of W. Keeps the exact skipping's state of plate i
+    (``pair_state[i]``, ``pair_slack[i]``)."""
+    j = 3 + 3 * i
+    ph = th_c + phase
+    cph, sph = math.cos(ph), math.sin(ph)
+    th1 = p.ratio * th_c + q[2] - e / p.rb1
+    x2, y2, th2 = p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2]
+    st = p.pair_state[i]
+    acc = -1.0
+    if st[6] >= 0.0:  # the exact skipping (off when acc < 0)
+        if st[7] > 0.0:
+            st[6] += PAIR_SLACK_SAFETY * mesh_travel(st, q[0], q[1], th1, x2, y2, th2, p.pair_reach)
+        else:  # first call: every tooth examined
+            p.pair_slack[i, :, :] = 0.0
+            st[6] = 0.0
+            st[7] = 1.0
+        acc = st[6]
+    st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
+    pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1],
+                     p.ratio * w_c + v[2] - de / p.rb1, x2, y2, th2,
+                     -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
+                     PAIR_WINDOW_TEETH, p.mesh_beta, table, law, p.pair_slack[i], acc)
+    mesh_f[i] = law[4]
+    contacts[i] = law[5]
+    mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
+    gen[0] += law[0]
+    gen[1] += law[1]
+    gen[2] += law[2]
+    gen[j] -= law[0]
+    gen[j + 1] -= law[1]
+    gen[j + 2] += law[3]
+
+
+@register_jitable(inline='always')
+def _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing):
+    """Plate i's two bearings: the input hole at ``+l_b``, the support hole at ``-l_b`` (its pin displaced by
+    ``a_w phi_s (-sin phi_i, cos phi_i)`` with the free support crank, whose coordinate takes the reaction)."""
+    j = 3 + 3 * i
+    i_s = dof_count(p) - 1  # the support crank's coordinate (used only when p.support_free == 1)
+    for side in range(2):
+        sgn = 1.0 - 2.0 * side
+        dx = q[j]
+        dy = q[j + 1] + sgn * p.lb * q[j + 2]
+        vx = v[j]
+        vy = v[j + 1] + sgn * p.lb * v[j + 2]
+        sp = 0.0
+        cp = 0.0
+        if side == 1 and p.support_free == 1:
+            # support pin displaced by a_w phi_s (-sin phi_i, cos phi_i); relative deviation hole - pin
+            phi = th_c + phase
+            sp = math.sin(phi)
+            cp = math.cos(phi)
+            dx += p.a_w * q[i_s] * sp
+            dy -= p.a_w * q[i_s] * cp
+            vx += p.a_w * (v[i_s] * sp + w_c * q[i_s] * cp)
+            vy -= p.a_w * (v[i_s] * cp - w_c * q[i_s] * sp)
+        fx, fy, on_b = _radial_dead_zone(dx, dy, p.clr_pb)
+        bx = -p.k_pb * fx - on_b * p.c_pb * vx
+        by = -p.k_pb * fy - on_b * p.c_pb * vy
+        bearing[1 + 2 * i + side, 0] = bx
+        bearing[1 + 2 * i + side, 1] = by
+        gen[j] += bx
+        gen[j + 1] += by
+        gen[j + 2] += sgn * p.lb * by
+        if side == 1 and p.support_free == 1:
+            # the reaction -B on the pin, through the pin's virtual displacement a_w (-sin, cos) d phi_s
+            gen[i_s] += p.a_w * (bx * sp - by * cp)
 
 
 # inline='always': compiled into its caller (rhs), one call that takes the params fewer per right-hand side;

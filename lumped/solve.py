@@ -200,7 +200,7 @@ def run(
         params = model.with_overrides(params, **param_overrides)
     p = params
     if substeps is None:
-        max_step = DEFAULT_MAX_STEP_S / (2 if p.stiff_model == model.STIFFNESS_MODELS["ishikawa"] else 1)
+        max_step = DEFAULT_MAX_STEP_S / (2 if p.stiff_model == model.STIFFNESS_ISHIKAWA else 1)
         substeps = max(1, math.ceil(1.0 / (sample_rate_hz * max_step) - 1e-9))
     n_t = int(round(case.duration_s * sample_rate_hz)) + 1
     t = np.linspace(0.0, n_t - 1, n_t) / sample_rate_hz
