@@ -62,5 +62,5 @@ def postprocess_compiled(t, Y, p):
         bear[k] = b
         cont[k] = c
         mesh_w[k] = w
-        acc[k] = model.acceleration(t[k], q, v, p)
+        acc[k] = model.acceleration_from(t[k], gen, p)
     return mesh_f, mesh_d, bear, cont, acc, mesh_w

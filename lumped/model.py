@@ -633,7 +633,12 @@ def _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing):
 @register_jitable(inline='always')
 def acceleration(t, q, v, p):
     """qddot (n_dof,) of the deviations: M^-1 (generalised forces) minus the nominal-motion acceleration."""
-    gen = evaluate(t, q, v, p)[0]
+    return acceleration_from(t, evaluate(t, q, v, p)[0], p)
+
+
+@register_jitable(inline='always')
+def acceleration_from(t, gen, p):
+    """qddot (n_dof,) from the generalised forces ``gen`` of :func:`evaluate` at time t."""
     n = p.n_plates
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si

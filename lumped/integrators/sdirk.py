@@ -24,6 +24,8 @@ from reducer.errors import DesignError
 jitcache.install()  # before the cache=True decorators: the suite's cache stamp (reducer/jitcache.py)
 
 MAX_HALVINGS = 12
+REUSE_STEP_RTOL = 1e-6
+"""The iteration matrix is rebuilt when the step changes by more than this fraction of the nominal step."""
 
 
 @numba.njit(cache=True)
@@ -105,8 +107,16 @@ def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton):
 
 
 @numba.njit(cache=True)
-def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q):
-    """Integrate from t_out[0] with y0; returns (Y (n_out, n), status, t_stop, steps, jac_evals).
+def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q, LU, piv, lu_state):
+    """Integrate from t_out[0] with y0; returns (Y (n_out, n), status, t_stop, steps, jac_evals, newton, halved,
+    LU, piv): ``newton`` the Newton iterations of the accepted and failed stages (one right-hand side each),
+    ``halved`` the steps halved, ``LU``, ``piv`` the last iteration matrix's factors.
+
+    ``LU``, ``piv``, ``lu_state`` (2,: its step and the steps taken since its Jacobian; updated in place): the
+    iteration matrix a previous call left (an empty ``LU`` to start afresh), so that consecutive calls over
+    consecutive samples reuse it. The matrix ``I - gamma h J`` is reused while the step differs from the one it
+    was built for by at most :data:`REUSE_STEP_RTOL` (a simplified Newton iteration converges with it all the
+    same; the last substep of a sample differs from the others only by the rounding of ``t``).
 
     ``n_sub`` nominal steps per output interval. A step whose Newton iteration fails even with a fresh
     Jacobian is halved (down to 2^-MAX_HALVINGS of the nominal step; the kinks of the dead zones need this)
@@ -124,11 +134,18 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     t = t_out[0]
     h_nom = (t_out[1] - t_out[0]) / n_sub if n_out > 1 else 0.0
     hh = h_nom
-    LU, piv = _iteration_matrix(t, y, p, g * hh, scale)
-    h_lu = hh
-    since_jac = 0
+    if LU.shape[0] == n:
+        h_lu = lu_state[0]
+        since_jac = int(lu_state[1])
+        jac_evals = 0
+    else:
+        LU, piv = _iteration_matrix(t, y, p, g * hh, scale)
+        h_lu = hh
+        since_jac = 0
+        jac_evals = 1
     steps = 0
-    jac_evals = 1
+    newton = 0
+    halved = 0
     K1 = model.rhs(t, y, p)
     wscale = np.empty(n)
     for k in range(1, n_out):
@@ -143,16 +160,18 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
                 wscale[i] = rtol * max(abs(y[i]), scale[i])
             ok = False
             for attempt in range(2):
-                if since_jac >= jac_every or attempt == 1 or abs(h - h_lu) > 1e-12 * h_nom:
+                if since_jac >= jac_every or attempt == 1 or abs(h - h_lu) > REUSE_STEP_RTOL * h_nom:
                     LU, piv = _iteration_matrix(t, y, p, g * h, scale)
                     h_lu = h
                     since_jac = 0
                     jac_evals += 1
                 K1s, it1, c1 = _stage(t + g * h, y, y, K1, g * h, LU, piv, p, wscale, 1.0, max_newton)
+                newton += it1
                 if not c1:
                     continue
                 base = y + h * (1.0 - g) * K1s
                 K2, it2, c2 = _stage(t + h, y, base, K1s, g * h, LU, piv, p, wscale, 1.0, max_newton)
+                newton += it2
                 if not c2:
                     continue
                 ok = True
@@ -161,8 +180,9 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
                 break
             if not ok:
                 hh = 0.5 * h
+                halved += 1
                 if hh < h_nom / 2.0**MAX_HALVINGS:
-                    return Y[:k], 3, t, steps, jac_evals
+                    return Y[:k], 3, t, steps, jac_evals, newton, halved, LU, piv
                 continue
             y = base + h * g * K2
             K1 = K2
@@ -174,14 +194,16 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
             for i in range(n):
                 if not math.isfinite(y[i]):
                     Y[k] = y  # the diverged state, so that the message names where it went
-                    return Y[: k + 1], 1, t, steps, jac_evals
+                    return Y[: k + 1], 1, t, steps, jac_evals, newton, halved, LU, piv
             for i in range(n_dof):
                 if abs(y[i]) > limit_q[i]:
                     Y[k] = y  # the diverged state, so that the message names where it went
-                    return Y[: k + 1], 2, t, steps, jac_evals
+                    return Y[: k + 1], 2, t, steps, jac_evals, newton, halved, LU, piv
         t = t_end
         Y[k] = y
-    return Y, 0, t, steps, jac_evals
+    lu_state[0] = h_lu
+    lu_state[1] = since_jac
+    return Y, 0, t, steps, jac_evals, newton, halved, LU, piv
 
 
 class SDIRK(Integrator):
@@ -202,21 +224,25 @@ class SDIRK(Integrator):
         Y = np.empty((t_out.size, n))
         Y[0] = y0
         y = y0
-        steps = jac_evals = 0
+        steps = jac_evals = newton = halved = 0
+        LU, piv, lu_state = np.empty((0, 0)), np.empty(0, dtype=np.int64), np.zeros(2)
         for idx in chunks:
             lo = max(idx[0] - 1, 0)
             seg = t_out[lo : idx[-1] + 1]
             if seg.size < 2:
                 continue
-            Ys, status, t_stop, s, je = sdirk_integrate(
-                y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits
+            Ys, status, t_stop, s, je, ne, ha, LU, piv = sdirk_integrate(
+                y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits, LU, piv, lu_state
             )
             steps += s
             jac_evals += je
+            newton += ne
+            halved += ha
             if status != 0:
                 check_divergence(status, t_stop, Ys[-1] if len(Ys) else y, p, limits)
             Y[lo : idx[-1] + 1] = Ys
             y = Ys[-1].copy()
             if advance is not None:
                 advance(seg[-1] - seg[0])
-        return Y, {"steps": steps, "jacobians": jac_evals, "substeps": substeps, "rtol": rtol}
+        return Y, {"steps": steps, "jacobians": jac_evals, "newton_iterations": newton, "halved_steps": halved,
+                   "substeps": substeps, "rtol": rtol}
