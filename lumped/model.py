@@ -55,9 +55,17 @@ from reducer import ltca
 from reducer.design import MESH_DAMPING_MODELS
 from reducer.errors import DesignError
 from reducer.gears import InternalPair
-from reducer.ltca import PAIR_MAX_CONTACTS, PAIR_SLACK_SAFETY, PAIR_WINDOW_TEETH, mesh_forces, mesh_travel
+from reducer.ltca import (
+    PAIR_MAX_CONTACTS,
+    PAIR_REUSE_TRAVEL,
+    PAIR_SLACK_SAFETY,
+    PAIR_TABLE_COLUMNS,
+    PAIR_WINDOW_TEETH,
+    kept_mesh_forces,
+    mesh_travel,
+    table_mesh_forces,
+)
 from reducer.mesh import damping_per_stiffness, mesh_damping  # shared with mbsim; re-exported
-from reducer.tooth_contact import N_COLUMNS
 
 STIFFNESS_CONSTANT = 0
 """``ModelParams.stiff_model`` codes: ``k_p`` throughout."""
@@ -76,6 +84,8 @@ DAMPING_MODELS = MESH_DAMPING_MODELS
 SUPPORT_CRANK_MODES = {"prescribed": 0, "free": 1}
 """``support_crank`` option: the paper's 12 DOF with both cranks prescribed (default), or the free support crank."""
 SUPPORT_DOF = "phi_s"
+PAIR_STATE_COLUMNS = 16
+"""Columns of ``ModelParams.pair_state`` (the tooth-pair mesh's skipping and kept contacts, per plate)."""
 _BODY_DOFS = ("x", "y", "theta")
 
 
@@ -151,9 +161,12 @@ class ModelParams(NamedTuple):
     plate_turn: np.ndarray  # (N,) gamma_i: each plate's teeth turned from its bearing holes, rad (model 4)
     pair_reach: float  # bound on a contact point's distance from W's centre, m (model 4's skipping)
     pair_slack: np.ndarray  # (N, 2, z1) scratch of the exact skipping (reducer.tooth_contact.mesh_contacts)
-    pair_state: np.ndarray  # (N, 8) per plate: the last call's poses (6), the travel sum acc, started (0/1);
-    # acc < 0 turns the skipping off (model 4). Evaluate updates these in place: the skipping is exact (a tooth
-    # is skipped only while its gap exceeds the travel since it was computed), so the forces do not depend on them
+    pair_state: np.ndarray  # (N, PAIR_STATE_COLUMNS) per plate: the last full call's poses (6), the travel sum acc,
+    # started (0/1), the kept table's poses (6), its contacts, kept (0/1); acc < 0 turns the skipping off (model 4).
+    # Evaluate updates these in place: the skipping is exact (a tooth is skipped only while its gap exceeds the
+    # travel since it was computed), so the forces do not depend on it; the kept table is reused only within
+    # reducer.ltca.PAIR_REUSE_TRAVEL of its poses (reducer.ltca.table_mesh_forces)
+    pair_table: np.ndarray  # (N, PAIR_MAX_CONTACTS, PAIR_TABLE_COLUMNS) per plate the kept contacts (model 4)
     mesh_beta: float  # mesh damping per unit pair stiffness, s (model 4: reducer.mesh.damping_per_stiffness)
     te_amp: float  # e_r of Eq. 7, m
     te_phase: np.ndarray  # (N,) phi_i of Eq. 7, rad
@@ -265,7 +278,8 @@ def build_params(
         plate_turn=np.array([kin.plate_tooth_turn(design, i) for i in range(n)]),
         pair_reach=pair.gear2.root_diameter / 2 + pair.centre_distance + 2e-3,
         pair_slack=np.zeros((n, 2, design.output_gear.teeth)),
-        pair_state=np.zeros((n, 8)),
+        pair_state=np.zeros((n, PAIR_STATE_COLUMNS)),
+        pair_table=np.zeros((n, PAIR_MAX_CONTACTS if model == "ltca" else 1, PAIR_TABLE_COLUMNS)),
         mesh_beta=beta,
         te_amp=mesh.transmission_error_m,
         te_phase=np.asarray(mesh.transmission_error_phases_rad, dtype=float),
@@ -281,7 +295,8 @@ def build_params(
 
 _ARRAY_FIELDS = ("harmonics", "k_table", "n_table", "te_table", "te_phase", "plate_turn")
 _OBJECT_FIELDS = ("pair_geometry", "pair_compliance")  # numba named tuples (or None), kept as they are
-_SCRATCH_FIELDS = {"pair_slack": 3, "pair_state": 2}  # float arrays of that many dimensions (model 4's skipping)
+# float arrays of that many dimensions (model 4's skipping and kept contacts)
+_SCRATCH_FIELDS = {"pair_slack": 3, "pair_state": 2, "pair_table": 3}
 
 LTCA_POSITIONS = 128
 """Mesh positions per cycle of the LTCA tables of ``stiffness_model = "ltca"`` (converged: docs/ltca.md)."""
@@ -432,23 +447,26 @@ def _radial_dead_zone(ux, uy, clearance):
 
 def pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack,
                      acc):
-    """:func:`reducer.ltca.mesh_forces` when the params carry the tooth pairs (``g`` not None); else nothing.
+    """:func:`reducer.ltca.kept_mesh_forces` when the params carry the tooth pairs (``g`` not None); else nothing.
+    Returns the contacts kept in ``table``.
 
     Compiled, the choice is made by type: params built for another mesh model (``pair_geometry`` None) compile a
     call that does nothing, and their compiled code carries none of the tooth-pair arrays."""
     if g is not None:
-        mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack, acc)
+        return kept_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                                slack, acc)
+    return 0
 
 
 def _no_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                          slack, acc):
-    return None
+    return 0
 
 
 @overload(pair_mesh_forces)
 def _pair_mesh_forces_compiled(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                                slack, acc):
-    return _no_pair_mesh_forces if isinstance(g, nb_types.NoneType) else mesh_forces
+    return _no_pair_mesh_forces if isinstance(g, nb_types.NoneType) else kept_mesh_forces
 
 
 @register_jitable
@@ -480,13 +498,12 @@ def evaluate(t, q, v, p):
     bearing = np.zeros((1 + 2 * n, 2))
     law = np.zeros(6)
     mesh_w = np.zeros((n, 3))
-    table = np.empty((PAIR_MAX_CONTACTS if p.stiff_model == STIFFNESS_LTCA else 1, N_COLUMNS))
     _output_forces(q, v, p, s, gen, bearing)
     for i in range(n):
         phase = 2.0 * math.pi * i / n
         nx, ny, delta, ddelta, e, de, psi = _mesh_deflection(i, q, v, p, th_c, w_c, phase)
         if p.stiff_model == STIFFNESS_LTCA:
-            _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, table, law, gen, mesh_f, contacts, mesh_w)
+            _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, law, gen, mesh_f, contacts, mesh_w)
         else:
             _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w)
         mesh_d[i] = delta - e
@@ -557,15 +574,43 @@ def _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, c
 
 
 @register_jitable(inline='always')
-def _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, table, law, gen, mesh_f, contacts, mesh_w):
+def _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, law, gen, mesh_f, contacts, mesh_w):
     """The LTCA's tooth pairs at the state (reducer.ltca.mesh_forces): exact gaps, pair compliance, damping per
     pair; Eq. 7's TE enters as a turn ``-e / r_b1`` of W. Keeps the exact skipping's state of plate i
-    (``pair_state[i]``, ``pair_slack[i]``)."""
+    (``pair_state[i]``, ``pair_slack[i]``) and its contacts (``pair_table[i]``): within
+    :data:`reducer.ltca.PAIR_REUSE_TRAVEL` of the poses they were found at (the Newton iterations of one stage, the
+    finite-difference Jacobian's columns) they are evaluated again with their gaps moved to first order
+    (:func:`reducer.ltca.table_mesh_forces`) instead of being found again."""
     j = 3 + 3 * i
     ph = th_c + phase
     cph, sph = math.cos(ph), math.sin(ph)
     th1 = p.ratio * th_c + q[2] - e / p.rb1
     x2, y2, th2 = p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2]
+    st = p.pair_state[i]
+    w1 = p.ratio * w_c + v[2] - de / p.rb1
+    v2x, v2y = -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1]
+    if st[15] > 0.0 and PAIR_SLACK_SAFETY * mesh_travel(st[8:14], q[0], q[1], th1, x2, y2, th2, p.pair_reach) \
+            < PAIR_REUSE_TRAVEL:
+        table_mesh_forces(p.pair_table[i], int(st[14]), st[8:14], q[0], q[1], th1, v[0], v[1], w1, x2, y2, th2,
+                          v2x, v2y, v[j + 2], p.mesh_beta, law)
+    else:
+        _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law)
+    mesh_f[i] = law[4]
+    contacts[i] = law[5]
+    mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
+    gen[0] += law[0]
+    gen[1] += law[1]
+    gen[2] += law[2]
+    gen[j] -= law[0]
+    gen[j + 1] -= law[1]
+    gen[j + 2] += law[3]
+
+
+@register_jitable(inline='always')
+def _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law):
+    """Plate i's contacts found at the pose (the exact skipping of teeth that cannot touch), their forces into
+    ``law`` and the contacts kept with the pose in ``pair_state[i, 8:16]``."""
+    j = 3 + 3 * i
     st = p.pair_state[i]
     acc = -1.0
     if st[6] >= 0.0:  # the exact skipping (off when acc < 0)
@@ -577,19 +622,12 @@ def _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, table, law, gen, mesh_
             st[7] = 1.0
         acc = st[6]
     st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
-    pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1],
-                     p.ratio * w_c + v[2] - de / p.rb1, x2, y2, th2,
-                     -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
-                     PAIR_WINDOW_TEETH, p.mesh_beta, table, law, p.pair_slack[i], acc)
-    mesh_f[i] = law[4]
-    contacts[i] = law[5]
-    mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
-    gen[0] += law[0]
-    gen[1] += law[1]
-    gen[2] += law[2]
-    gen[j] -= law[0]
-    gen[j + 1] -= law[1]
-    gen[j + 2] += law[3]
+    nc = pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1], w1, x2, y2, th2,
+                          v2x, v2y, v[j + 2], PAIR_WINDOW_TEETH, p.mesh_beta, p.pair_table[i], law, p.pair_slack[i],
+                          acc)
+    st[8], st[9], st[10], st[11], st[12], st[13] = q[0], q[1], th1, x2, y2, th2
+    st[14] = nc
+    st[15] = 1.0
 
 
 @register_jitable(inline='always')

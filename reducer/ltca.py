@@ -757,6 +757,85 @@ def mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, win
         out[5] += 1.0
 
 
+PAIR_REUSE_TRAVEL = 1e-9
+"""Relative travel (m, :func:`mesh_travel` times ``PAIR_SLACK_SAFETY``) below which the lumped mesh evaluates the
+contacts of its last full call at the new pose (:func:`table_mesh_forces`) instead of finding them again."""
+PAIR_TABLE_COLUMNS = N_COLUMNS + 1
+"""Columns of a kept contact table (:func:`kept_mesh_forces`): the contact table's and the pair compliance."""
+
+
+@register_jitable
+def kept_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack,
+                     acc):
+    """:func:`mesh_forces`, keeping its contacts: ``table`` (PAIR_MAX_CONTACTS, PAIR_TABLE_COLUMNS) holds, per
+    contact with ``gap <= 0``, its row of :func:`reducer.tooth_contact.mesh_contacts` and its pair compliance in
+    the last column; returns their number. The same forces as :func:`mesh_forces` (the same operations)."""
+    for q in range(6):
+        out[q] = 0.0
+    win = np.empty((2, 2), dtype=np.int64)
+    mesh_window(g, x1, y1, th1, x2, y2, window, win)
+    nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
+    for c in range(nc):
+        j = int(table[c, C_J])
+        k = int(table[c, C_K])
+        px, py = table[c, C_PX], table[c, C_PY]
+        fx, fy = table[c, C_FX], table[c, C_FY]
+        lam = pair_compliance(pc, x1, y1, th1 + j * g.pitch1 + g.dev1[j], x2, y2, th2 + k * g.pitch2 + g.dev2[k],
+                              px, py, fx, fy)
+        table[c, N_COLUMNS] = lam
+        if table[c, C_GAP] >= 0.0:
+            continue
+        u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
+        u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
+        closing = -((u1x - u2x) * fx + (u1y - u2y) * fy)
+        f = (-table[c, C_GAP] + beta * closing) / lam
+        if f <= 0.0:
+            continue
+        out[0] += f * fx
+        out[1] += f * fy
+        out[2] += f * table[c, C_ARM1]
+        out[3] += f * table[c, C_ARM2]
+        out[4] += f
+        out[5] += 1.0
+    return nc
+
+
+@register_jitable(_nrt=False)
+def table_mesh_forces(table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
+    """The forces of :func:`mesh_forces` at a pose within :data:`PAIR_REUSE_TRAVEL` of the pose ``ref`` (6,: x1, y1,
+    th1, x2, y2, th2) where :func:`kept_mesh_forces` kept the ``nc`` contacts of ``table``: each gap moved to first
+    order, ``gap + (d1 - d2) . f`` (``d1``, ``d2`` the displacements of the two bodies' material points at the
+    contact, ``f`` its normal), the contact point, normal, arms and compliance those of ``ref``. The gaps' error is
+    second order in the travel; the compliance held at the kept point errs to first order (its change along the
+    profile over the travel: about 1e-8 of a force at PAIR_REUSE_TRAVEL, 1e-3 of its change,
+    tests/lumped/test_ltca_pairs.py); a contact that was open at ``ref`` is not seen until the next full call (its
+    force is at most the pair stiffness times the travel)."""
+    for q in range(6):
+        out[q] = 0.0
+    dx1, dy1, dth1 = x1 - ref[0], y1 - ref[1], th1 - ref[2]
+    dx2, dy2, dth2 = x2 - ref[3], y2 - ref[4], th2 - ref[5]
+    for c in range(nc):
+        px, py = table[c, C_PX], table[c, C_PY]
+        fx, fy = table[c, C_FX], table[c, C_FY]
+        d1x, d1y = dx1 - dth1 * (py - ref[1]), dy1 + dth1 * (px - ref[0])
+        d2x, d2y = dx2 - dth2 * (py - ref[4]), dy2 + dth2 * (px - ref[3])
+        gap = table[c, C_GAP] + (d1x - d2x) * fx + (d1y - d2y) * fy
+        if gap >= 0.0:
+            continue
+        u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
+        u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
+        closing = -((u1x - u2x) * fx + (u1y - u2y) * fy)
+        f = (-gap + beta * closing) / table[c, N_COLUMNS]
+        if f <= 0.0:
+            continue
+        out[0] += f * fx
+        out[1] += f * fy
+        out[2] += f * table[c, C_ARM1]
+        out[3] += f * table[c, C_ARM2]
+        out[4] += f
+        out[5] += 1.0
+
+
 @njit(cache=True)
 def static_mesh_forces(g, pc, x1, y1, th1, plates, window):
     """:func:`mesh_forces` at rest for each plate: ``plates`` (N, 3) gear centres and turns, W at ``(x1, y1)``

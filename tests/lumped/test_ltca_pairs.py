@@ -50,6 +50,31 @@ def test_the_ltca_pose_carries_the_ltca_torque(design, fraction, scale):
         np.testing.assert_allclose(mesh_w[:, 2], -torque, rtol=1e-9)
 
 
+def test_the_kept_contacts_move_to_first_order(design):
+    """Within PAIR_REUSE_TRAVEL of the poses its contacts were found at, the mesh evaluates them again with the gaps
+    moved to first order (reducer.ltca.table_mesh_forces): from the LTCA pose, W turned by a fifth of that travel
+    gives the fresh evaluation's mesh torque to 1e-8 of it (measured 2.4e-9) and its change to 1% (measured 0.03%:
+    the compliance is held at the kept contact point, and its change along the profile is first order in the
+    travel)."""
+    case = design.case("vp360")
+    p = model.build_params(design, case, stiffness_model="ltca", support_crank="prescribed", ramp_time=0.0,
+                           mesh_beta=0.0)
+    m = ltca.design_model(design)
+    theta_c = 0.31 * 2 * math.pi / m.z2
+    sol = ltca.solve_position(m, theta_c, case.load_torque_N_m / design.layout.n_plates)
+    t, q, v = _state_at(p, theta_c)
+    q[2] = sol.dtheta
+    base = model.evaluate(t, q, v, p)[5][:, 2].copy()
+    kept_pose = p.pair_state[:, 8:14].copy()
+    q[2] += 0.2 * ltca.PAIR_REUSE_TRAVEL / (ltca.PAIR_SLACK_SAFETY * p.pair_reach)
+    reused = model.evaluate(t, q, v, p)[5][:, 2]
+    np.testing.assert_array_equal(p.pair_state[:, 8:14], kept_pose)  # the kept contacts were used, not found again
+    fresh = model.evaluate(t, q, v, model.with_overrides(p, pair_state=np.zeros_like(p.pair_state)))[5][:, 2]
+    assert np.all(np.abs(fresh - base) > 0)
+    np.testing.assert_allclose(reused, fresh, rtol=1e-8)
+    np.testing.assert_allclose(reused - base, fresh - base, rtol=1e-2)
+
+
 def test_damping_is_beta_times_the_ltca_tangent_stiffness(design):
     """W turning at a small rate u / r_b1 relative to the plates closes every flank at about u: the torque on W
     changes by -beta k_t r_b1 u, k_t the LTCA's tangent stiffness at that pose (to 1%: tip-edge contacts close
