@@ -23,7 +23,7 @@ from pathlib import Path
 
 import bench_results
 
-CHECKS = ("lumped_speed",)
+CHECKS = ("lumped_speed", "pairs_speed")
 """Modules of benchmarks/ with a ``check_measurements(out=print) -> list[bench_results.Measurement]``."""
 
 

@@ -511,7 +511,7 @@ def evaluate(t, q, v, p):
     return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
 
 
-@register_jitable(inline='always')
+@register_jitable(_nrt=False)
 def _output_forces(q, v, p, s, gen, bearing):
     """The output shaft's bearings on ``(x_w, y_w)`` (``bearing[0]``) and the ramped load torque ``+T s`` on W."""
     fx, fy, on = _radial_dead_zone(q[0], q[1], p.clr_out)
@@ -524,7 +524,7 @@ def _output_forces(q, v, p, s, gen, bearing):
     gen[2] += p.t_load * s
 
 
-@register_jitable(inline='always')
+@register_jitable(_nrt=False)
 def _mesh_deflection(i, q, v, p, th_c, w_c, phase):
     """Plate i's mesh along its line of action: ``(nx, ny, delta, d delta/dt, e, de/dt, psi)``, the line's
     normal ``n_i``, the compression ``delta_i`` and its rate (with the turning of ``n_i``), the TE excitation
@@ -554,7 +554,7 @@ def _mesh_deflection(i, q, v, p, th_c, w_c, phase):
     return nx, ny, delta, ddelta, e, de, psi
 
 
-@register_jitable(inline='always')
+@register_jitable(_nrt=False)
 def _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w):
     """Eq. 6-9: ``F_i = k_i(psi) f_bh(delta_i - e_i) + c_m (d delta_i/dt - d e_i/dt)`` along ``n_i`` (+ on W,
     - on the plate; torques ``-r_b1 F_i`` on W, ``+r_b2 F_i`` on the plate)."""
@@ -630,7 +630,7 @@ def _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law):
     st[15] = 1.0
 
 
-@register_jitable(inline='always')
+@register_jitable(_nrt=False)
 def _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing):
     """Plate i's two bearings: the input hole at ``+l_b``, the support hole at ``-l_b`` (its pin displaced by
     ``a_w phi_s (-sin phi_i, cos phi_i)`` with the free support crank, whose coordinate takes the reaction)."""
