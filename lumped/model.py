@@ -57,15 +57,37 @@ from reducer import ltca
 from reducer.design import MESH_DAMPING_MODELS
 from reducer.errors import DesignError
 from reducer.gears import InternalPair
-from reducer.ltca import PAIR_MAX_CONTACTS, PAIR_SLACK_SAFETY, PAIR_WINDOW_TEETH, mesh_forces, mesh_travel
+from reducer.ltca import (
+    PAIR_MAX_CONTACTS,
+    PAIR_REUSE_TRAVEL,
+    PAIR_SLACK_SAFETY,
+    PAIR_TABLE_COLUMNS,
+    PAIR_WINDOW_TEETH,
+    kept_mesh_forces,
+    mesh_travel,
+    table_mesh_forces,
+)
 from reducer.mesh import damping_per_stiffness, mesh_damping  # shared with mbsim; re-exported
-from reducer.tooth_contact import N_COLUMNS
 
-STIFFNESS_MODELS = {"constant": 0, "harmonic": 1, "ishikawa": 2, "ltca_linear": 3, "ltca": 4}
+STIFFNESS_CONSTANT = 0
+"""``ModelParams.stiff_model`` codes: ``k_p`` throughout."""
+STIFFNESS_HARMONIC = 1
+"""Eq. 9 (corrected): ``k_p (1 + sum_j A_j sin(j psi + phi_m))``."""
+STIFFNESS_ISHIKAWA = 2
+"""The Ishikawa table over one mesh cycle (``k_table``, ``n_table``)."""
+STIFFNESS_LTCA_LINEAR = 3
+"""The LTCA linearised about the case's load: the tables of model 2 and the loaded-TE excitation ``te_table``."""
+STIFFNESS_LTCA = 4
+"""The LTCA's tooth pairs at the state (:func:`reducer.ltca.mesh_forces`, ``pair_geometry``, ``pair_compliance``)."""
+STIFFNESS_MODELS = {"constant": STIFFNESS_CONSTANT, "harmonic": STIFFNESS_HARMONIC, "ishikawa": STIFFNESS_ISHIKAWA,
+                    "ltca_linear": STIFFNESS_LTCA_LINEAR, "ltca": STIFFNESS_LTCA}
+"""``stiffness_model`` name -> ``ModelParams.stiff_model`` code (an int: the compiled code branches on it)."""
 DAMPING_MODELS = MESH_DAMPING_MODELS
 SUPPORT_CRANK_MODES = {"prescribed": 0, "free": 1}
 """``support_crank`` option: the paper's 12 DOF with both cranks prescribed (default), or the free support crank."""
 SUPPORT_DOF = "phi_s"
+PAIR_STATE_COLUMNS = 16
+"""Columns of ``ModelParams.pair_state`` (the tooth-pair mesh's skipping and kept contacts, per plate)."""
 _BODY_DOFS = ("x", "y", "theta")
 
 
@@ -130,8 +152,7 @@ class ModelParams(NamedTuple):
     k_mesh: float  # mean mesh stiffness k_p, N/m
     c_mesh: float  # mesh damping, N s/m
     b_h: float  # half backlash (Eq. 8), m
-    stiff_model: int  # 0 constant, 1 harmonic (Eq. 9), 2 tabulated (Ishikawa), 3 tabulated with TE (LTCA
-    # linearised), 4 the LTCA's tooth pairs at the state (reducer.ltca.mesh_forces)
+    stiff_model: int  # one of STIFFNESS_MODELS' codes: STIFFNESS_CONSTANT ... STIFFNESS_LTCA
     harmonics: np.ndarray  # (n_h,) A_j / k_p of Eq. 9
     phi_m: float  # phase of Eq. 9, rad
     k_table: np.ndarray  # (n_tab,) k / k_p over one mesh cycle (model 2), uniform in mesh phase [0, 2 pi)
@@ -142,9 +163,12 @@ class ModelParams(NamedTuple):
     plate_turn: np.ndarray  # (N,) gamma_i: each plate's teeth turned from its bearing holes, rad (model 4)
     pair_reach: float  # bound on a contact point's distance from W's centre, m (model 4's skipping)
     pair_slack: np.ndarray  # (N, 2, z1) scratch of the exact skipping (reducer.tooth_contact.mesh_contacts)
-    pair_state: np.ndarray  # (N, 8) per plate: the last call's poses (6), the travel sum acc, started (0/1);
-    # acc < 0 turns the skipping off (model 4). Evaluate updates these in place: the skipping is exact (a tooth
-    # is skipped only while its gap exceeds the travel since it was computed), so the forces do not depend on them
+    pair_state: np.ndarray  # (N, PAIR_STATE_COLUMNS) per plate: the last full call's poses (6), the travel sum acc,
+    # started (0/1), the kept table's poses (6), its contacts, kept (0/1); acc < 0 turns the skipping off (model 4).
+    # Evaluate updates these in place: the skipping is exact (a tooth is skipped only while its gap exceeds the
+    # travel since it was computed), so the forces do not depend on it; the kept table is reused only within
+    # reducer.ltca.PAIR_REUSE_TRAVEL of its poses (reducer.ltca.table_mesh_forces)
+    pair_table: np.ndarray  # (N, PAIR_MAX_CONTACTS, PAIR_TABLE_COLUMNS) per plate the kept contacts (model 4)
     mesh_beta: float  # mesh damping per unit pair stiffness, s (model 4: reducer.mesh.damping_per_stiffness)
     te_amp: float  # e_r of Eq. 7, m
     te_phase: np.ndarray  # (N,) phi_i of Eq. 7, rad
@@ -259,7 +283,8 @@ def build_params(
         plate_turn=np.array([kin.plate_tooth_turn(design, i) for i in range(n)]),
         pair_reach=pair.gear2.root_diameter / 2 + pair.centre_distance + 2e-3,
         pair_slack=np.zeros((n, 2, design.output_gear.teeth)),
-        pair_state=np.zeros((n, 8)),
+        pair_state=np.zeros((n, PAIR_STATE_COLUMNS)),
+        pair_table=np.zeros((n, PAIR_MAX_CONTACTS if model == "ltca" else 1, PAIR_TABLE_COLUMNS)),
         mesh_beta=beta,
         te_amp=mesh.transmission_error_m,
         te_phase=np.asarray(mesh.transmission_error_phases_rad, dtype=float),
@@ -278,7 +303,8 @@ def build_params(
 
 _ARRAY_FIELDS = ("harmonics", "k_table", "n_table", "te_table", "te_phase", "plate_turn")
 _OBJECT_FIELDS = ("pair_geometry", "pair_compliance")  # numba named tuples (or None), kept as they are
-_SCRATCH_FIELDS = {"pair_slack": 3, "pair_state": 2}  # float arrays of that many dimensions (model 4's skipping)
+# float arrays of that many dimensions (model 4's skipping and kept contacts)
+_SCRATCH_FIELDS = {"pair_slack": 3, "pair_state": 2, "pair_table": 3}
 
 LTCA_POSITIONS = 128
 """Mesh positions per cycle of the LTCA tables of ``stiffness_model = "ltca"`` (converged: docs/ltca.md)."""
@@ -336,10 +362,10 @@ def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
         values[key] = int(values[key])
     if values["support_free"] not in SUPPORT_CRANK_MODES.values():
         raise DesignError(f"support_free: {values['support_free']} is not allowed; one of (0, 1)")
-    if values["stiff_model"] == STIFFNESS_MODELS["ltca"] and (values["pair_geometry"] is None
+    if values["stiff_model"] == STIFFNESS_LTCA and (values["pair_geometry"] is None
                                                            or values["pair_compliance"] is None):
-        raise DesignError("stiff_model 4 (ltca) needs pair_geometry and pair_compliance (None: these params were "
-                          "built for another mesh model); build them with stiffness_model='ltca'")
+        raise DesignError(f"stiff_model {STIFFNESS_LTCA} (ltca) needs pair_geometry and pair_compliance (None: these "
+                          "params were built for another mesh model); build them with stiffness_model='ltca'")
     if values["te_phase"].size != values["n_plates"]:
         raise DesignError(f"te_phase: {values['te_phase'].size} values; must give one per plate "
                           f"(n_plates = {values['n_plates']})")
@@ -375,12 +401,12 @@ def ramp3(t, ramp_time):
 @register_jitable(_nrt=False)
 def mesh_stiffness_factor(p, psi):
     """k_i / k_p at mesh phase psi (rad): 1, Eq. 9 corrected (sum_j A_j sin(j psi + phi_m)) or the table."""
-    if p.stiff_model == 1:
+    if p.stiff_model == STIFFNESS_HARMONIC:
         f = 1.0
         for j in range(p.harmonics.size):
             f += p.harmonics[j] * math.sin((j + 1) * psi + p.phi_m)
         return f
-    if p.stiff_model == 2 or p.stiff_model == 3:
+    if p.stiff_model == STIFFNESS_ISHIKAWA or p.stiff_model == STIFFNESS_LTCA_LINEAR:
         return periodic_table(p.k_table, psi)[0]
     return 1.0
 
@@ -400,7 +426,7 @@ def periodic_table(table, psi):
 @register_jitable(_nrt=False)
 def mesh_pairs(p, psi):
     """Number of tooth pairs in contact at mesh phase psi (the Ishikawa or LTCA table; 1 for the other models)."""
-    if p.stiff_model == 2 or p.stiff_model == 3:
+    if p.stiff_model == STIFFNESS_ISHIKAWA or p.stiff_model == STIFFNESS_LTCA_LINEAR:
         n_tab = p.n_table.size
         j0 = int(math.floor((psi / (2.0 * math.pi)) % 1.0 * n_tab)) % n_tab
         return p.n_table[j0]
@@ -433,23 +459,26 @@ def _radial_dead_zone(ux, uy, clearance):
 
 def pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack,
                      acc):
-    """:func:`reducer.ltca.mesh_forces` when the params carry the tooth pairs (``g`` not None); else nothing.
+    """:func:`reducer.ltca.kept_mesh_forces` when the params carry the tooth pairs (``g`` not None); else nothing.
+    Returns the contacts kept in ``table``.
 
     Compiled, the choice is made by type: params built for another mesh model (``pair_geometry`` None) compile a
     call that does nothing, and their compiled code carries none of the tooth-pair arrays."""
     if g is not None:
-        mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack, acc)
+        return kept_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                                slack, acc)
+    return 0
 
 
 def _no_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                          slack, acc):
-    return None
+    return 0
 
 
 @overload(pair_mesh_forces)
 def _pair_mesh_forces_compiled(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                                slack, acc):
-    return _no_pair_mesh_forces if isinstance(g, nb_types.NoneType) else mesh_forces
+    return _no_pair_mesh_forces if isinstance(g, nb_types.NoneType) else kept_mesh_forces
 
 
 @register_jitable
@@ -464,10 +493,13 @@ def evaluate(t, q, v, p):
     is open; contacts carrying load for the tooth-pair mesh), ``mesh_w`` (N, 3) each mesh's force on W (x, y; N)
     and torque on W about its axis (N m). With the free support crank ``gen[-1]`` is the torque of the support
     bearings on the support crank.
+
+    The sections: the output bearings and the load (:func:`_output_forces`), then per plate its mesh
+    (:func:`_mesh_deflection`, then :func:`_tooth_pair_mesh` or :func:`_line_of_action_mesh`) and its two bearings
+    (:func:`_plate_bearings`). Each adds its forces to ``gen`` and writes its own force elements.
     """
     n = p.n_plates
     n_dof = dof_count(p)
-    i_s = n_dof - 1  # the support crank's coordinate (used only when p.support_free == 1)
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si
     w_c = p.omega_c * s
@@ -478,8 +510,22 @@ def evaluate(t, q, v, p):
     bearing = np.zeros((1 + 2 * n, 2))
     law = np.zeros(6)
     mesh_w = np.zeros((n, 3))
-    table = np.empty((PAIR_MAX_CONTACTS if p.stiff_model == 4 else 1, N_COLUMNS))
-    # output shaft bearings
+    _output_forces(q, v, p, s, gen, bearing)
+    for i in range(n):
+        phase = 2.0 * math.pi * i / n
+        nx, ny, delta, ddelta, e, de, psi = _mesh_deflection(i, q, v, p, th_c, w_c, phase)
+        if p.stiff_model == STIFFNESS_LTCA:
+            _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, law, gen, mesh_f, contacts, mesh_w)
+        else:
+            _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w)
+        mesh_d[i] = delta - e
+        _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing)
+    return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
+
+
+@register_jitable(_nrt=False)
+def _output_forces(q, v, p, s, gen, bearing):
+    """The output shaft's bearings on ``(x_w, y_w)`` (``bearing[0]``) and the ramped load torque ``+T s`` on W."""
     fx, fy, on = _radial_dead_zone(q[0], q[1], p.clr_out)
     bx = -p.k_out * fx - on * p.c_out * v[0]
     by = -p.k_out * fy - on * p.c_out * v[1]
@@ -488,106 +534,148 @@ def evaluate(t, q, v, p):
     gen[0] += bx
     gen[1] += by
     gen[2] += p.t_load * s
-    two_pi = 2.0 * math.pi
-    for i in range(n):
-        j = 3 + 3 * i
-        phase = two_pi * i / n
-        beta = th_c + phase + math.pi - p.alpha_w
-        sb = math.sin(beta)
-        cb = math.cos(beta)
-        nx = sb
-        ny = -cb
-        rx = q[j] - q[0]
-        ry = q[j + 1] - q[1]
-        delta = nx * rx + ny * ry + p.rb1 * q[2] - p.rb2 * q[j + 2]
-        # d/dt of delta, including the turning of n_i (dn/dbeta = (cos beta, sin beta), dbeta/dt = omega)
-        ddelta = (
-            nx * (v[j] - v[0]) + ny * (v[j + 1] - v[1]) + w_c * (cb * rx + sb * ry)
-            + p.rb1 * v[2] - p.rb2 * v[j + 2]
-        )
-        arg = p.z2 * th_c + p.te_phase[i]
-        e = p.te_amp * math.sin(arg)
-        de = p.te_amp * p.z2 * w_c * math.cos(arg)
-        psi = p.z2 * th_c + p.z1 * phase
-        if p.stiff_model == 3:
-            e_t, de_t = periodic_table(p.te_table, psi)
-            e += e_t
-            de += de_t * p.z2 * w_c
-        if p.stiff_model == 4:
-            # the LTCA's tooth pairs at the state: exact gaps, pair compliance, damping per pair (reducer.ltca);
-            # Eq. 7's TE enters as a turn -e / r_b1 of W
-            ph = th_c + phase
-            cph, sph = math.cos(ph), math.sin(ph)
-            th1 = p.ratio * th_c + q[2] - e / p.rb1
-            x2, y2, th2 = p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2]
-            st = p.pair_state[i]
-            acc = -1.0
-            if st[6] >= 0.0:  # the exact skipping (off when acc < 0)
-                if st[7] > 0.0:
-                    st[6] += PAIR_SLACK_SAFETY * mesh_travel(st, q[0], q[1], th1, x2, y2, th2, p.pair_reach)
-                else:  # first call: every tooth examined
-                    p.pair_slack[i, :, :] = 0.0
-                    st[6] = 0.0
-                    st[7] = 1.0
-                acc = st[6]
-            st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
-            pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1],
-                        p.ratio * w_c + v[2] - de / p.rb1, x2, y2, th2,
-                        -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1], v[j + 2],
-                        PAIR_WINDOW_TEETH, p.mesh_beta, table, law, p.pair_slack[i], acc)
-            mesh_f[i] = law[4]
-            contacts[i] = law[5]
-            mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
-            gen[0] += law[0]
-            gen[1] += law[1]
-            gen[2] += law[2]
-            gen[j] -= law[0]
-            gen[j + 1] -= law[1]
-            gen[j + 2] += law[3]
-        else:
-            f, on = _dead_zone(delta - e, p.b_h)
-            k = p.k_mesh * mesh_stiffness_factor(p, psi)
-            force = k * f + on * p.c_mesh * (ddelta - de)
-            contacts[i] = on * mesh_pairs(p, psi)
-            mesh_f[i] = force
-            mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = force * nx, force * ny, -p.rb1 * force
-            gen[0] += force * nx
-            gen[1] += force * ny
-            gen[2] -= p.rb1 * force
-            gen[j] -= force * nx
-            gen[j + 1] -= force * ny
-            gen[j + 2] += p.rb2 * force
-        mesh_d[i] = delta - e
-        # the plate's two bearings: input hole at +l_b, support hole at -l_b
-        for side in range(2):
-            sgn = 1.0 - 2.0 * side
-            dx = q[j]
-            dy = q[j + 1] + sgn * p.lb * q[j + 2]
-            vx = v[j]
-            vy = v[j + 1] + sgn * p.lb * v[j + 2]
-            sp = 0.0
-            cp = 0.0
-            if side == 1 and p.support_free == 1:
-                # support pin displaced by a_w phi_s (-sin phi_i, cos phi_i); relative deviation hole - pin
-                phi = th_c + phase
-                sp = math.sin(phi)
-                cp = math.cos(phi)
-                dx += p.a_w * q[i_s] * sp
-                dy -= p.a_w * q[i_s] * cp
-                vx += p.a_w * (v[i_s] * sp + w_c * q[i_s] * cp)
-                vy -= p.a_w * (v[i_s] * cp - w_c * q[i_s] * sp)
-            fx, fy, on_b = _radial_dead_zone(dx, dy, p.clr_pb)
-            bx = -p.k_pb * fx - on_b * p.c_pb * vx
-            by = -p.k_pb * fy - on_b * p.c_pb * vy
-            bearing[1 + 2 * i + side, 0] = bx
-            bearing[1 + 2 * i + side, 1] = by
-            gen[j] += bx
-            gen[j + 1] += by
-            gen[j + 2] += sgn * p.lb * by
-            if side == 1 and p.support_free == 1:
-                # the reaction -B on the pin, through the pin's virtual displacement a_w (-sin, cos) d phi_s
-                gen[i_s] += p.a_w * (bx * sp - by * cp)
-    return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
+
+
+@register_jitable(_nrt=False)
+def _mesh_deflection(i, q, v, p, th_c, w_c, phase):
+    """Plate i's mesh along its line of action: ``(nx, ny, delta, d delta/dt, e, de/dt, psi)``, the line's
+    normal ``n_i``, the compression ``delta_i`` and its rate (with the turning of ``n_i``), the TE excitation
+    ``e_i`` of Eq. 7 (plus the loaded TE of the LTCA linearisation) and its rate, and the mesh phase ``psi``."""
+    j = 3 + 3 * i
+    beta = th_c + phase + math.pi - p.alpha_w
+    sb = math.sin(beta)
+    cb = math.cos(beta)
+    nx = sb
+    ny = -cb
+    rx = q[j] - q[0]
+    ry = q[j + 1] - q[1]
+    delta = nx * rx + ny * ry + p.rb1 * q[2] - p.rb2 * q[j + 2]
+    # d/dt of delta, including the turning of n_i (dn/dbeta = (cos beta, sin beta), dbeta/dt = omega)
+    ddelta = (
+        nx * (v[j] - v[0]) + ny * (v[j + 1] - v[1]) + w_c * (cb * rx + sb * ry)
+        + p.rb1 * v[2] - p.rb2 * v[j + 2]
+    )
+    arg = p.z2 * th_c + p.te_phase[i]
+    e = p.te_amp * math.sin(arg)
+    de = p.te_amp * p.z2 * w_c * math.cos(arg)
+    psi = p.z2 * th_c + p.z1 * phase
+    if p.stiff_model == STIFFNESS_LTCA_LINEAR:
+        e_t, de_t = periodic_table(p.te_table, psi)
+        e += e_t
+        de += de_t * p.z2 * w_c
+    return nx, ny, delta, ddelta, e, de, psi
+
+
+@register_jitable(_nrt=False)
+def _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w):
+    """Eq. 6-9: ``F_i = k_i(psi) f_bh(delta_i - e_i) + c_m (d delta_i/dt - d e_i/dt)`` along ``n_i`` (+ on W,
+    - on the plate; torques ``-r_b1 F_i`` on W, ``+r_b2 F_i`` on the plate)."""
+    j = 3 + 3 * i
+    f, on = _dead_zone(delta - e, p.b_h)
+    k = p.k_mesh * mesh_stiffness_factor(p, psi)
+    force = k * f + on * p.c_mesh * (ddelta - de)
+    contacts[i] = on * mesh_pairs(p, psi)
+    mesh_f[i] = force
+    mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = force * nx, force * ny, -p.rb1 * force
+    gen[0] += force * nx
+    gen[1] += force * ny
+    gen[2] -= p.rb1 * force
+    gen[j] -= force * nx
+    gen[j + 1] -= force * ny
+    gen[j + 2] += p.rb2 * force
+
+
+@register_jitable(inline='always')
+def _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, law, gen, mesh_f, contacts, mesh_w):
+    """The LTCA's tooth pairs at the state (reducer.ltca.mesh_forces): exact gaps, pair compliance, damping per
+    pair; Eq. 7's TE enters as a turn ``-e / r_b1`` of W. Keeps the exact skipping's state of plate i
+    (``pair_state[i]``, ``pair_slack[i]``) and its contacts (``pair_table[i]``): within
+    :data:`reducer.ltca.PAIR_REUSE_TRAVEL` of the poses they were found at (the Newton iterations of one stage, the
+    finite-difference Jacobian's columns) they are evaluated again with their gaps moved to first order
+    (:func:`reducer.ltca.table_mesh_forces`) instead of being found again."""
+    j = 3 + 3 * i
+    ph = th_c + phase
+    cph, sph = math.cos(ph), math.sin(ph)
+    th1 = p.ratio * th_c + q[2] - e / p.rb1
+    x2, y2, th2 = p.a_w * cph + q[j], p.a_w * sph + q[j + 1], p.plate_turn[i] + q[j + 2]
+    st = p.pair_state[i]
+    w1 = p.ratio * w_c + v[2] - de / p.rb1
+    v2x, v2y = -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1]
+    if st[15] > 0.0 and PAIR_SLACK_SAFETY * mesh_travel(st[8:14], q[0], q[1], th1, x2, y2, th2, p.pair_reach) \
+            < PAIR_REUSE_TRAVEL:
+        table_mesh_forces(p.pair_table[i], int(st[14]), st[8:14], q[0], q[1], th1, v[0], v[1], w1, x2, y2, th2,
+                          v2x, v2y, v[j + 2], p.mesh_beta, law)
+    else:
+        _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law)
+    mesh_f[i] = law[4]
+    contacts[i] = law[5]
+    mesh_w[i, 0], mesh_w[i, 1], mesh_w[i, 2] = law[0], law[1], law[2]
+    gen[0] += law[0]
+    gen[1] += law[1]
+    gen[2] += law[2]
+    gen[j] -= law[0]
+    gen[j + 1] -= law[1]
+    gen[j + 2] += law[3]
+
+
+@register_jitable(inline='always')
+def _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law):
+    """Plate i's contacts found at the pose (the exact skipping of teeth that cannot touch), their forces into
+    ``law`` and the contacts kept with the pose in ``pair_state[i, 8:16]``."""
+    j = 3 + 3 * i
+    st = p.pair_state[i]
+    acc = -1.0
+    if st[6] >= 0.0:  # the exact skipping (off when acc < 0)
+        if st[7] > 0.0:
+            st[6] += PAIR_SLACK_SAFETY * mesh_travel(st, q[0], q[1], th1, x2, y2, th2, p.pair_reach)
+        else:  # first call: every tooth examined
+            p.pair_slack[i, :, :] = 0.0
+            st[6] = 0.0
+            st[7] = 1.0
+        acc = st[6]
+    st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
+    nc = pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1], w1, x2, y2, th2,
+                          v2x, v2y, v[j + 2], PAIR_WINDOW_TEETH, p.mesh_beta, p.pair_table[i], law, p.pair_slack[i],
+                          acc)
+    st[8], st[9], st[10], st[11], st[12], st[13] = q[0], q[1], th1, x2, y2, th2
+    st[14] = nc
+    st[15] = 1.0
+
+
+@register_jitable(_nrt=False)
+def _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing):
+    """Plate i's two bearings: the input hole at ``+l_b``, the support hole at ``-l_b`` (its pin displaced by
+    ``a_w phi_s (-sin phi_i, cos phi_i)`` with the free support crank, whose coordinate takes the reaction)."""
+    j = 3 + 3 * i
+    i_s = dof_count(p) - 1  # the support crank's coordinate (used only when p.support_free == 1)
+    for side in range(2):
+        sgn = 1.0 - 2.0 * side
+        dx = q[j]
+        dy = q[j + 1] + sgn * p.lb * q[j + 2]
+        vx = v[j]
+        vy = v[j + 1] + sgn * p.lb * v[j + 2]
+        sp = 0.0
+        cp = 0.0
+        if side == 1 and p.support_free == 1:
+            # support pin displaced by a_w phi_s (-sin phi_i, cos phi_i); relative deviation hole - pin
+            phi = th_c + phase
+            sp = math.sin(phi)
+            cp = math.cos(phi)
+            dx += p.a_w * q[i_s] * sp
+            dy -= p.a_w * q[i_s] * cp
+            vx += p.a_w * (v[i_s] * sp + w_c * q[i_s] * cp)
+            vy -= p.a_w * (v[i_s] * cp - w_c * q[i_s] * sp)
+        fx, fy, on_b = _radial_dead_zone(dx, dy, p.clr_pb)
+        bx = -p.k_pb * fx - on_b * p.c_pb * vx
+        by = -p.k_pb * fy - on_b * p.c_pb * vy
+        bearing[1 + 2 * i + side, 0] = bx
+        bearing[1 + 2 * i + side, 1] = by
+        gen[j] += bx
+        gen[j + 1] += by
+        gen[j + 2] += sgn * p.lb * by
+        if side == 1 and p.support_free == 1:
+            # the reaction -B on the pin, through the pin's virtual displacement a_w (-sin, cos) d phi_s
+            gen[i_s] += p.a_w * (bx * sp - by * cp)
 
 
 @register_jitable
@@ -614,7 +702,12 @@ def base_acceleration(p, t):
 def acceleration(t, q, v, p):
     """qddot (n_dof,) of the deviations: M^-1 (generalised forces) minus the nominal-motion acceleration and the
     housing's acceleration a_b (the coordinates are relative to the housing: -m a_b on every body, as gravity)."""
-    gen = evaluate(t, q, v, p)[0]
+    return acceleration_from(t, evaluate(t, q, v, p)[0], p)
+
+
+@register_jitable(inline='always')
+def acceleration_from(t, gen, p):
+    """qddot (n_dof,) from the generalised forces ``gen`` of :func:`evaluate` at time t (with a_b, as above)."""
     n = p.n_plates
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si
