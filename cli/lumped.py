@@ -15,6 +15,7 @@ from cli.options import (
     print_json,
     resolve_case,
 )
+from lumped.integrators import registry as integrators
 from reducer.design import MESH_STIFFNESS_MODELS
 
 # Section 4.1 of the paper: "amplitudes" of the vibration response at 164.75 r/min and 1100 N m
@@ -38,8 +39,8 @@ def register(subparsers) -> None:
     add_case_options(p, default_case="paper")
     add_out_option(p, default=Path("out") / "lumped", holds="output folder (result file and figures)")
     add_json_option(p)
-    p.add_argument("--method", default="sdirk", choices=("sdirk", "rk45", "lsoda", "radau"),
-                   help="integrator: sdirk (compiled, default), rk45 (reference, slow), lsoda, radau")
+    p.add_argument("--method", default=integrators.DEFAULT, choices=integrators.names(),
+                   help="integrator: " + "; ".join(f"{e.name} ({e.description})" for e in integrators.ENTRIES))
     p.add_argument("--stiffness-model", choices=MESH_STIFFNESS_MODELS, default=None,
                    help="mesh stiffness model (default: the design's mesh.stiffness_model)")
     p.add_argument("--damping-model", choices=("table", "ratio"), default=None,

@@ -4,8 +4,8 @@ from.
 An entry says where an integrator's class lives (``module``, ``class_name``: :func:`load` imports it only when it
 is asked for), the one line that describes it in the commands' help (``description``), and which one is the
 default of the library and the commands (``default``, exactly one). :data:`lumped.solve.METHODS` is derived from
-:data:`ENTRIES`; ``threering lumped --method``'s choices must equal :func:`names` (cli/lumped.py still spells them
-out; tests/lumped/test_integrators.py holds the two equal). This module imports neither numba nor scipy (the test
+:data:`ENTRIES`, and so are ``threering lumped --method``'s choices, default and help (tests/lumped/test_integrators.py
+holds them equal). This module imports neither numba nor scipy (the test
 holds it to that too, and that each registered class says what its entry says), so the command line can build its
 parser from it without loading a solver.
 
