@@ -976,7 +976,8 @@ def _fe_newton(law, q, K, table, closing, beta, ok, m, f):
 @register_jitable(_nrt=False)
 def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm=False):
     """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r`` and ``slope`` (no allocation); ``warm``:
-    from the loads given in ``f`` (those of contacts that cannot carry set to 0)."""
+    from the loads given in ``f`` (those of contacts that cannot carry set to 0). Not converged in 30 iterations:
+    ValueError."""
     for c in range(m):
         if warm:
             if not ok[c] or f[c] < 0.0:
@@ -1027,6 +1028,10 @@ def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm
             r[k] = acc / J[k, k]
         for c in range(m):
             f[c] = max(f[c] - r[c], 0.0)
+    # piecewise-linear Newton converges in a few iterations (docs/fe-validation.md); a cycle between active sets
+    # would leave loads that solve nothing: refused rather than returned
+    raise ValueError("reducer.ltca: the FE pair law's Newton iteration did not reach 1e-12 of the loads in 30 "
+                     "iterations (a cycle between contact sets)")
 
 
 @njit(cache=True)
