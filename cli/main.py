@@ -32,18 +32,10 @@ import signal
 import sys
 import threading
 
-from reducer.errors import ThreeRingError
+from reducer.errors import Interrupted, ThreeRingError
 
 COMMANDS = ("design", "ltca", "modal", "lumped", "vp", "view", "render", "compare", "regress", "sweep", "montecarlo",
             "shaker")
-
-
-class Interrupted(KeyboardInterrupt):
-    """Raised in the command by SIGINT or SIGTERM; ``signum`` is the signal."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
 
 
 def build_parser() -> argparse.ArgumentParser:

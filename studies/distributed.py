@@ -33,26 +33,13 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
-from reducer.errors import DesignError, SolverError
+from reducer.errors import DesignError, Interrupted, SolverError
 
 log = logging.getLogger(__name__)
 
 ENV_SCHEDULER = "THREERING_SCHEDULER"
 CONNECT_TIMEOUT_S = 10.0
 _ADDRESS = re.compile(r"^(?:(tcp|tls|inproc|ucx|ws|wss)://)?([A-Za-z0-9._\-\[\]:]+):(\d{1,5})$")
-
-
-class Interrupted(KeyboardInterrupt):
-    """The command was stopped by a signal (SIGINT from Ctrl-C, SIGTERM); ``exit_code`` is 128 + its number.
-    A KeyboardInterrupt, so that no ``except Exception`` (ours or a library's) swallows it."""
-
-    def __init__(self, signum: int) -> None:
-        self.signum = int(signum)
-        super().__init__(signal.Signals(self.signum).name)
-
-    @property
-    def exit_code(self) -> int:
-        return 128 + self.signum
 
 
 def add_options(parser, *, jobs_alias: bool = False) -> None:
