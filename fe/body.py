@@ -323,7 +323,7 @@ def _interp_matrix(x: np.ndarray, xq: np.ndarray) -> np.ndarray:
 
 
 def _save(path: Path, t: GearBodyTables) -> None:
-    from reducer.io import atomic_path
+    from reducer.io import write_npz_atomic
 
     arrays = {"self_table": t.self_table, "cross_table": t.cross_table}
     for s, name in ((1, "left"), (-1, "right")):
@@ -332,21 +332,16 @@ def _save(path: Path, t: GearBodyTables) -> None:
         arrays[f"cross_rho_{name}"] = t.cross_rho[s]
     meta = {"format": FORMAT, "digest": t.digest, "z": int(t.z), "internal": bool(t.internal), "r_b": float(t.r_b),
             "n_dofs": int(t.n_dofs), "load_sides": [int(v) for v in t.index]}
-    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     try:
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
+        write_npz_atomic(path, arrays, meta)
     except OSError as exc:  # a cache that cannot be written costs time, not correctness
         log.warning("FE tables not cached at %s (%s)", path, exc)
 
 
 def _load(path: Path, digest: str) -> GearBodyTables:
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            meta = json.loads(bytes(f["meta"]).decode())
-            arrays = {k: f[k] for k in f.files if k != "meta"}
-    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
-        raise CorruptFileError(f"FE table cache {str(path)!r} is unreadable ({type(exc).__name__})") from None
+    from reducer.io import read_npz_with_meta
+
+    meta, arrays = read_npz_with_meta(path, "FE table cache")
     if meta.get("format") != FORMAT or meta.get("digest") != digest:
         raise CorruptFileError(f"FE table cache {str(path)!r} is not the tables it is named for")
     rho = {1: arrays["rho_left"], -1: arrays["rho_right"]}

@@ -262,24 +262,18 @@ def pair_law(model, *, n_phase: int = PAIR_LAW_PHASES, loads=PAIR_LAW_LOADS_N, w
 
 
 def _save(path: Path, data: dict, digest: str) -> None:
-    from reducer.io import atomic_path
+    from reducer.io import write_npz_atomic
 
-    arrays = {k: np.asarray(v) for k, v in data.items()}
-    arrays["meta"] = np.frombuffer(json.dumps({"format": FORMAT, "digest": digest}).encode(), dtype=np.uint8)
     try:
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
+        write_npz_atomic(path, data, {"format": FORMAT, "digest": digest})
     except OSError as exc:  # a cache that cannot be written costs time, not correctness
         log.warning("FE pair law not cached at %s (%s)", path, exc)
 
 
 def _load(path: Path, digest: str) -> dict:
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            meta = json.loads(bytes(f["meta"]).decode())
-            data = {k: f[k] for k in f.files if k != "meta"}
-    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
-        raise CorruptFileError(f"FE pair-law cache {str(path)!r} is unreadable ({type(exc).__name__})") from None
+    from reducer.io import read_npz_with_meta
+
+    meta, data = read_npz_with_meta(path, "FE pair-law cache")
     if meta.get("format") != FORMAT or meta.get("digest") != digest:
         raise CorruptFileError(f"FE pair-law cache {str(path)!r} is not the tables it is named for")
     return data
@@ -312,7 +306,7 @@ def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
     import skfem
 
     from reducer import fe_law_tables as ft
-    from reducer.io import atomic_path
+    from reducer.io import write_npz_atomic, write_text_atomic
     from reducer.resources import writable_data_dir
 
     root = writable_data_dir(ft.PACKAGE, "python -m fe pairlaw --write") if root is None else Path(root)
@@ -321,10 +315,7 @@ def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
     law = pair_law(model, progress=progress)
     key = ft.key_of(design, opts)
     path = ft.table_path(key, root)
-    arrays = {k: np.asarray(v) for k, v in law._asdict().items()}
-    arrays["meta"] = np.frombuffer(json.dumps({"format": ft.TABLE_FORMAT, "key": key}).encode(), dtype=np.uint8)
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
+    write_npz_atomic(path, law._asdict(), {"format": ft.TABLE_FORMAT, "key": key}, compressed=True)
     index = ft.read_index(root)
     if index.get("options") not in (None, opts):  # tables of other options stay listed under their own options
         index.setdefault("earlier_options", []).append(index["options"])
@@ -334,8 +325,7 @@ def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
     index["tables"][key] = {"design": design.name, "design_sha256": design_hash(design), "skfem": skfem.__version__,
                             "gmsh": gmsh.__version__,
                             "fe_tables_digest": {"output_gear": model.w.digest, "plate_gear": model.plate.digest}}
-    with atomic_path(root / "index.json") as tmp:
-        Path(tmp).write_text(json.dumps(index, indent=1, sort_keys=True) + "\n")
+    write_text_atomic(root / "index.json", json.dumps(index, indent=1, sort_keys=True) + "\n")
     return path
 
 

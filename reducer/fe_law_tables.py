@@ -19,11 +19,10 @@ import json
 import re
 from pathlib import Path
 
-import numpy as np
-
 from reducer.compliance import FEPairLaw, fe_pair_law
 from reducer.digest import fe_pair_law_key
 from reducer.errors import CorruptFileError, DesignError
+from reducer.io import read_npz_with_meta
 from reducer.resources import data_dir
 
 PACKAGE = "reducer.fe_tables"
@@ -76,12 +75,7 @@ def has_packaged(design, options: dict | None = None, root: Path | None = None) 
 
 def load_arrays(path: Path, key: str) -> dict:
     """The arrays of a committed table, checked to be the table its name says (CorruptFileError otherwise)."""
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            meta = json.loads(bytes(f["meta"]).decode())
-            data = {k: f[k] for k in f.files if k != "meta"}
-    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
-        raise CorruptFileError(f"FE pair-law table {str(path)!r} is unreadable ({type(exc).__name__})") from None
+    meta, data = read_npz_with_meta(path, "FE pair-law table")
     if meta.get("format") != TABLE_FORMAT or meta.get("key") != key:
         raise CorruptFileError(f"FE pair-law table {str(path)!r} is not the table its name says")
     return data

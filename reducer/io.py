@@ -153,6 +153,34 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     return Path(path)
 
 
+def write_npz_atomic(path: str | Path, arrays: dict, meta: dict, *, compressed: bool = False) -> Path:
+    """``arrays`` and a JSON ``meta`` record (kept as the uint8 array ``meta``) in one ``.npz`` at ``path``,
+    atomically (:func:`atomic_path`); read back with :func:`read_npz_with_meta`."""
+    import numpy as np
+
+    data = {k: np.asarray(v) for k, v in arrays.items()}
+    data["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        (np.savez_compressed if compressed else np.savez)(fh, **data)
+    return Path(path)
+
+
+def read_npz_with_meta(path: str | Path, what: str) -> tuple[dict, dict]:
+    """``(meta, arrays)`` of a file of :func:`write_npz_atomic`, no pickles; an unreadable one is a
+    CorruptFileError naming ``what`` and the path (the caller checks that the meta is the one it expects)."""
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            meta = json.loads(bytes(f["meta"]).decode())
+            arrays = {k: f[k] for k in f.files if k != "meta"}
+    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
+        raise CorruptFileError(f"{what} {str(path)!r} is unreadable ({type(exc).__name__})") from None
+    if not isinstance(meta, dict):
+        raise CorruptFileError(f"{what} {str(path)!r} is unreadable (its meta record is not a table)")
+    return meta, arrays
+
+
 def file_digest(path: str | Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
