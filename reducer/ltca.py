@@ -522,25 +522,9 @@ def _fe_fixed_point(law, q, K, gap, arm, ok, torque, loads, slopes):
 
 
 @njit(cache=True)
-def _solve_fe(m, law, theta_c, torque, gap_max, out, pose):
-    d = 0.0
-    n = 0
-    loads = np.empty(0)
-    slopes = np.empty(0)
-    for _ in range(8):
-        n, _lam = _table(m, theta_c, d, gap_max, out, pose)
-        q, p, ok = _fe_rows(m, law, theta_c, d, n, out, pose)
-        K = _fe_coupling_matrix(law, out, n, p, ok)
-        gap = out[:n, C_GAP].copy()
-        arm = out[:n, C_ARM1].copy()
-        loads = np.zeros(n)
-        slopes = np.zeros(n)
-        dd = _fe_coupled(law, q, K, gap, arm, ok, torque, loads, slopes)
-        if not np.isfinite(dd):
-            return np.nan, n, loads, np.nan
-        d += dd
-        if abs(dd) < 1e-12:
-            break
+def _fe_increment(m, law, theta_c, d, torque, gap_max, out, pose):
+    """At W's extra turn ``d``: the contacts' table, their coupled loads under ``torque`` and the turn increment
+    that balances it: ``(n, K, arm, loads, slopes, dd)``."""
     n, _lam = _table(m, theta_c, d, gap_max, out, pose)
     q, p, ok = _fe_rows(m, law, theta_c, d, n, out, pose)
     K = _fe_coupling_matrix(law, out, n, p, ok)
@@ -549,6 +533,21 @@ def _solve_fe(m, law, theta_c, torque, gap_max, out, pose):
     loads = np.zeros(n)
     slopes = np.zeros(n)
     dd = _fe_coupled(law, q, K, gap, arm, ok, torque, loads, slopes)
+    return n, K, arm, loads, slopes, dd
+
+
+@njit(cache=True)
+def _solve_fe(m, law, theta_c, torque, gap_max, out, pose):
+    d = 0.0
+    for _ in range(8):
+        n, K, arm, loads, slopes, dd = _fe_increment(m, law, theta_c, d, torque, gap_max, out, pose)
+        if not np.isfinite(dd):
+            return np.nan, n, loads, np.nan
+        d += dd
+        if abs(dd) < 1e-12:
+            break
+    # the contacts and loads at the final turn (the loop's last table was made before its increment)
+    n, K, arm, loads, slopes, dd = _fe_increment(m, law, theta_c, d, torque, gap_max, out, pose)
     d += dd
     # tangent: d torque / d dtheta with the loaded set held, (I + S K) dF = -S a ddtheta
     idx = np.nonzero(loads > 0.0)[0]
