@@ -24,7 +24,6 @@ import math
 import os
 import platform
 import subprocess
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
@@ -32,6 +31,8 @@ from pathlib import Path
 
 import numba
 import numpy as np
+
+from reducer.io import write_text_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = Path(__file__).resolve().with_name("results.json")
@@ -133,16 +134,16 @@ def record(m: Measurement, *, path: Path = RESULTS) -> dict | None:
     recs.sort(key=lambda r: (r["benchmark"], r["what"], r["machine"]["class"]))
     text = json.dumps({"about": "speed ratios of benchmarks/, written by the benchmarks (benchmarks/bench_results.py), "
                        "compared by python benchmarks/check.py", "records": recs}, indent=1) + "\n"
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, text)
     return old
+
+
+def record_all(measurements, *, out=print) -> None:
+    """:func:`record` each measurement and say what it replaced (a benchmark's ``main`` without ``--no-record``)."""
+    for m in measurements:
+        old = record(m)
+        note = f" (was {old['ratio']:.3g}, {old['date']})" if old else ""
+        out(f"recorded in {RESULTS.relative_to(ROOT)}: {m.what}: ratio {m.ratio:.3g}{note}")
 
 
 def compare(recorded: dict | None, measured: Measurement, *, tolerance: float = TOLERANCE) -> Verdict:

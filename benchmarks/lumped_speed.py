@@ -141,12 +141,9 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.repeats < 1:
         raise SystemExit("--repeats: must be at least 1")
-    for m in measure(args):
-        if not args.no_record:
-            old = bench_results.record(m)
-            note = f" (was {old['ratio']:.3g}, {old['date']})" if old else ""
-            print(f"recorded in {bench_results.RESULTS.relative_to(bench_results.ROOT)}: {m.what}: ratio "
-                  f"{m.ratio:.3g}{note}")
+    measurements = measure(args)
+    if not args.no_record:
+        bench_results.record_all(measurements)
     return 0
 
 
