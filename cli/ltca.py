@@ -11,6 +11,7 @@ from pathlib import Path
 
 from cli.options import add_design_option, add_json_option, add_out_option, print_json
 from reducer.errors import ThreeRingError
+from reducer.units import parse_positive_list
 
 
 class LTCAOptionError(ThreeRingError):
@@ -18,16 +19,10 @@ class LTCAOptionError(ThreeRingError):
 
 
 def _torques(text: str) -> list[float]:
-    if any(not v.strip() for v in text.split(",")):  # "1100,,550": an empty item is a typo, not nothing
-        raise argparse.ArgumentTypeError(f"{text!r} has an empty item; a comma-separated list of numbers (N m), "
-                                         "e.g. 550,1100")
     try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers (N m)") from None
-    if not values or any(not math.isfinite(v) or v <= 0 for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r}: every torque must be a finite number > 0 (N m)")
-    return values
+        return parse_positive_list(text, "N m")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def register(subparsers) -> None:

@@ -67,3 +67,19 @@ def rpm_to_rad_per_s(rpm: float) -> float:
 def rad_per_s_to_rpm(omega: float) -> float:
     """rad/s to revolutions per minute (user's edge only)."""
     return omega * 60.0 / (2.0 * math.pi)
+
+
+def parse_positive_list(text: str, unit: str) -> list[float]:
+    """The comma-separated finite numbers > 0 in ``text`` (a command-line list such as ``"550,1100"``, in ``unit``).
+
+    Raises ValueError naming the text and what is allowed: an empty item (``"1100,,550"``) is a typo, not nothing."""
+    items = text.split(",")
+    if any(not v.strip() for v in items):
+        raise ValueError(f"{text!r} has an empty item; a comma-separated list of numbers ({unit}), e.g. 550,1100")
+    try:
+        values = [float(v) for v in items]
+    except ValueError:
+        raise ValueError(f"{text!r} is not a comma-separated list of numbers ({unit})") from None
+    if any(not math.isfinite(v) or v <= 0 for v in values):
+        raise ValueError(f"{text!r}: every value must be a finite number > 0 ({unit})")
+    return values

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from reducer.errors import DesignError
-from reducer.units import parse_quantity, rad_per_s_to_rpm, rpm_to_rad_per_s
+from reducer.units import parse_positive_list, parse_quantity, rad_per_s_to_rpm, rpm_to_rad_per_s
 
 
 @pytest.mark.parametrize(
@@ -42,3 +42,14 @@ def test_refused(value, fragment):
 
 def test_rpm_round_trip():
     assert rad_per_s_to_rpm(rpm_to_rad_per_s(164.75)) == pytest.approx(164.75, rel=1e-15)
+
+
+def test_positive_list_reads_numbers_and_refuses_the_rest():
+    """One parser for the command lines' torque lists (threering ltca, python -m fe ltca): the values in order;
+    an empty item, a word, zero, a negative or a non-finite value refused with the text and the unit named."""
+    assert parse_positive_list("275, 550,1100", "N m") == [275.0, 550.0, 1100.0]
+    for text, words in (("1100,,550", "empty item"), (",1100", "empty item"), ("11OO", "not a comma-separated"),
+                        ("0", "> 0"), ("-5,10", "> 0"), ("inf", "> 0"), ("nan", "> 0")):
+        with pytest.raises(ValueError, match=words) as info:
+            parse_positive_list(text, "N m")
+        assert repr(text) in str(info.value) and "N m" in str(info.value)
