@@ -248,7 +248,7 @@ def _mbsim_stream(design, case, seg: Segment, base: asd.BaseMotion, r_end: int, 
         proto.check_finite()
         if np.max(np.abs(rows[1:r1 - r0 + 1, defl])) > slip:
             bad = 1 + int(np.argmax(np.max(np.abs(rows[1:r1 - r0 + 1, defl]), axis=1)))
-            raise mrun._mesh_lost(proto, rows[bad], times[bad], slip, proto.ratio, timestep)
+            raise mrun.mesh_lost_error(proto, rows[bad], times[bad], slip, proto.ratio, timestep)
         v = proto.layout.variables(rows[:r1 - r0 + 1])
         yield r0, r1, v["velocity"], v["mesh_force_tangential"], v["active_contacts"], v["bearing_force"].sum(axis=1)
         rows[0] = rows[r1 - r0]

@@ -264,7 +264,7 @@ def run(
                     sys.setswitchinterval(1e-4)
             proto.check_finite()  # the record the call stopped after (the records before it passed the same checks)
             if np.max(np.abs(rows[end - 1, defl])) > slip:
-                raise _mesh_lost(proto, rows[end - 1], times[end - 1], slip, ratio, timestep)
+                raise mesh_lost_error(proto, rows[end - 1], times[end - 1], slip, ratio, timestep)
             if bar is not None:
                 bar.update(every * (end - r))
             r = end
@@ -306,7 +306,10 @@ def run(
     )
 
 
-def _mesh_lost(proto, row, t, slip, ratio, timestep) -> SolverError:
+def mesh_lost_error(proto, row, t, slip, ratio, timestep) -> SolverError:
+    """The divergence report of a run whose mesh deflection passed ``slip`` (m) at record ``row``, time ``t`` (s):
+    when, the deflections, the output speed against the kinematic one, and the remedy (a smaller timestep). Raised by
+    :func:`run` and by the shaker (comparison.shaker), which steps the same prototype."""
     rec = proto.layout.record(row)
     return SolverError(
         f"the MuJoCo run lost the mesh at t = {t:.6g} s: mesh deflections "
