@@ -265,14 +265,7 @@ def run_fe(args: argparse.Namespace) -> int:
     report["wall_time_s"]["fe_pair_law"] = t_law
     report["fe_pair_law_source"] = source
     if out is not None:
-        import matplotlib.pyplot as plt  # fe.plots chose the Agg backend
-
-        with out:
-            out.write_text("fe_ltca.json", json.dumps(report, indent=1) + "\n")
-            for name, fn in plots.FIGURES.items():
-                fig = fn(report)
-                out.save(name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
-                plt.close(fig)
+        plots.write_report(out, report)
     if args.json:
         print_json({k: v for k, v in report.items() if k != "cycle"})
         return 0

@@ -144,11 +144,7 @@ def _ltca(args) -> int:
     if out is not None:
         from fe import plots
 
-        with out:
-            out.write_text("fe_ltca.json", json.dumps(report, indent=1) + "\n")
-            for name, fn in plots.FIGURES.items():
-                fig = fn(report)
-                out.save(name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
+        plots.write_report(out, report)
     if args.json:
         print(json.dumps({k: v for k, v in report.items() if k != "cycle"}, indent=1))
         return 0

@@ -111,3 +111,17 @@ def stiffness_vs_load(report: dict):
 FIGURES = {"fe_load_share.png": load_share, "fe_loaded_te.png": loaded_te,
            "fe_stiffness_vs_load.png": stiffness_vs_load}
 """File names the command line uses for the figures, and the functions that draw them."""
+
+
+def write_report(out, report: dict) -> None:
+    """``fe_ltca.json`` and the figures of :data:`FIGURES` into ``out`` (a :class:`reducer.io.OutputDir`, entered
+    here: every file written atomically and listed in its manifest), each figure closed once saved."""
+    import json
+
+    plt = _plt()
+    with out:
+        out.write_text("fe_ltca.json", json.dumps(report, indent=1) + "\n")
+        for name, fn in FIGURES.items():
+            fig = fn(report)
+            out.save(name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
+            plt.close(fig)
