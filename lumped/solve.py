@@ -13,6 +13,15 @@ paper's design, 7.1 kHz). The sdirk integration step does not follow the samplin
 ``DEFAULT_MAX_STEP_S`` (25 us; 12.5 us for the Ishikawa stiffness), reached with a whole number of steps per
 sample, so a lower sample rate thins the output without coarsening the integration.
 
+The sampled acceleration of an sdirk run is the derivative the step ends with, the last stage ``K2`` of the
+stiffly accurate method (its info's ``rates``), not the right-hand side at the sampled state: that would be the
+forces of the state, whose Newton residual (a displacement of about ``rtol`` times the state's scale) the bearing
+and mesh stiffnesses turn into an acceleration error of the size of the mesh band. The sampled force elements
+(mesh forces and deflections, bearing forces, contacts) are those of the sampled state: forces are the stiffness
+times a converged displacement, so the residual moves them by the same small relative amount as the state; only
+the acceleration is the small difference of large forces. The acceleration and ``M^-1`` times the sampled
+forces therefore differ by the Newton residual (docs/benchmarks.md, "The judged lumped model").
+
 A run that produces a non-finite state or runs away (a translation larger than the eccentricity a_w or a
 rotation larger than one tooth pitch 2 pi / z1 - far outside any elastic deflection) stops with
 :class:`reducer.errors.SolverError` naming the simulated time.
@@ -207,6 +216,9 @@ def run(
     Y, info = integrate(p, t, method=method, rtol=rtol, substeps=substeps, progress=progress)
     mesh_f, mesh_d, bear, cont, acc, mesh_w = postprocess_compiled(t, Y, p)
     n_dof = model.dof_count(p)
+    rates = info.pop("rates", None)
+    if rates is not None:  # sdirk: the last stage's derivative, not f at the state (Newton residual x stiffness)
+        acc = rates[:, n_dof:]
     q, v = Y[:, :n_dof], Y[:, n_dof:]
     ramp = kin.step_ramp(t, p.ramp_time)
     theta_c = p.omega_c * kin.step_ramp_integral(t, p.ramp_time)

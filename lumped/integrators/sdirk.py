@@ -26,6 +26,10 @@ jitcache.install()  # before the cache=True decorators: the suite's cache stamp 
 MAX_HALVINGS = 12
 REUSE_STEP_RTOL = 1e-6
 """The iteration matrix is rebuilt when the step changes by more than this fraction of the nominal step."""
+PREDICTOR = 0
+"""The stages' starting values (:func:`sdirk_integrate`'s ``predictor``)."""
+NEWTON_KAPPA = -1.0
+"""The Newton stopping test (:func:`sdirk_integrate`'s ``kappa``): < 0 the displacement test."""
 
 
 @numba.njit(cache=True)
@@ -88,9 +92,17 @@ def _iteration_matrix(t, y, p, gh, scale):
 
 
 @numba.njit(cache=True)
-def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton):
-    """Solve K = f(t, base + gh K) by simplified Newton; returns (K, iterations, converged)."""
+def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton, eta):
+    """Solve K = f(t, base + gh K) by simplified Newton; returns (K, iterations, converged, eta).
+
+    ``eta`` < 0: the displacement test (accept when the last update ``|gh dK|`` is below ``tol`` in the error
+    weights ``wscale``). ``eta`` >= 0: Hairer and Wanner's rate-based test (Solving ODEs II, IV.8, (8.10)-(8.11)):
+    the error of the iterate is estimated as ``eta |gh dK|`` with ``eta = theta / (1 - theta)``, ``theta`` the
+    contraction rate of the last two updates (the first update uses the previous stage's ``eta``, raised to 0.8
+    and floored at the rounding level, as in RADAU5); accept when that estimate is below ``tol``; a rate >= 1 fails
+    the stage. The returned ``eta`` is the stage's last (for the next stage)."""
     n = y.size
+    err_old = 0.0
     for it in range(max_newton):
         ys = base + gh * K
         G = K - model.rhs(t, ys, p)
@@ -101,22 +113,47 @@ def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton):
             e = abs(gh * dK[i]) / wscale[i]
             if e > err:
                 err = e
-        if err < tol:
-            return K, it + 1, True
-    return K, max_newton, False
+        if eta < 0.0:
+            if err < tol:
+                return K, it + 1, True, eta
+            continue
+        if it == 0:
+            eta = max(eta, 1e-16) ** 0.8
+        else:
+            theta = err / err_old if err_old > 0.0 else 0.0
+            if theta >= 1.0:
+                return K, it + 1, False, eta
+            eta = theta / (1.0 - theta)
+        if eta * err < tol or err == 0.0:
+            return K, it + 1, True, eta
+        err_old = err
+    return K, max_newton, False, eta
 
 
 @numba.njit(cache=True)
-def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q, LU, piv, lu_state):
-    """Integrate from t_out[0] with y0; returns (Y (n_out, n), status, t_stop, steps, jac_evals, newton, halved,
-    LU, piv): ``newton`` the Newton iterations of the accepted and failed stages (one right-hand side each),
-    ``halved`` the steps halved, ``LU``, ``piv`` the last iteration matrix's factors.
+def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q, LU, piv, lu_state, kstate,
+                    predictor, kappa):
+    """Integrate from t_out[0] with y0; returns (Y (n_out, n), R (n_out, n), status, t_stop, steps, jac_evals,
+    newton, halved, LU, piv): ``R`` the derivative of the state at each sample from the method (the last stage's
+    ``K2``: the method is stiffly accurate, its new state is the last stage's, so ``K2`` is the derivative the step
+    ends with, not ``f`` at the state amplified by the Newton residual; ``R[0]`` is ``kstate[0]``), ``newton`` the
+    Newton iterations of the accepted and failed stages (one right-hand side each), ``halved`` the steps halved,
+    ``LU``, ``piv`` the last iteration matrix's factors.
 
     ``LU``, ``piv``, ``lu_state`` (2,: its step and the steps taken since its Jacobian; updated in place): the
     iteration matrix a previous call left (an empty ``LU`` to start afresh), so that consecutive calls over
     consecutive samples reuse it. The matrix ``I - gamma h J`` is reused while the step differs from the one it
     was built for by at most :data:`REUSE_STEP_RTOL` (a simplified Newton iteration converges with it all the
     same; the last substep of a sample differs from the others only by the rounding of ``t``).
+
+    ``kstate`` (3, n) and ``lu_state[2:5]`` carry the stages across calls (updated in place): ``kstate[0]`` the
+    derivative at ``y0`` (the previous call's last ``K2``; ``f(t, y0)`` when ``lu_state[2]`` is 0), ``kstate[1]``
+    the last step's first stage, ``lu_state[3]`` that step's size, ``lu_state[4]`` the last Newton rate estimate.
+    ``predictor``: 0 each stage starts from the last stage derivative (``K2`` for stage 1, ``K1`` for stage 2);
+    1 stage 1 starts from the previous step's two stages extrapolated linearly to its time (``K2 + (K2 - K1) g h /
+    ((1 - g) h_prev)``); 2 also stage 2 from ``K2_prev`` and ``K1`` extrapolated to its time. ``kappa`` < 0: the
+    displacement test of :func:`_stage` at 1 (the Newton tolerance ``rtol``); ``kappa`` > 0: the rate-based test
+    at ``kappa`` (the estimated iterate error below ``kappa rtol``).
 
     ``n_sub`` nominal steps per output interval. A step whose Newton iteration fails even with a fresh
     Jacobian is halved (down to 2^-MAX_HALVINGS of the nominal step; the kinks of the dead zones need this)
@@ -128,6 +165,7 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     n_dof = n // 2
     n_out = t_out.size
     Y = np.empty((n_out, n))
+    R = np.empty((n_out, n))
     Y[0] = y0
     y = y0.copy()
     g = 1.0 - math.sqrt(0.5)
@@ -146,7 +184,18 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     steps = 0
     newton = 0
     halved = 0
-    K1 = model.rhs(t, y, p)
+    have_prev = lu_state[2] > 0.0
+    if have_prev:
+        K1 = kstate[0].copy()
+        K1_prev = kstate[1].copy()
+        h_prev = lu_state[3]
+    else:
+        K1 = model.rhs(t, y, p)
+        K1_prev = K1.copy()
+        h_prev = 0.0
+    eta = (lu_state[4] if have_prev else 1.0) if kappa > 0.0 else -1.0
+    tol = kappa if kappa > 0.0 else 1.0
+    R[0] = K1
     wscale = np.empty(n)
     for k in range(1, n_out):
         t_end = t_out[k]
@@ -165,26 +214,38 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
                     h_lu = h
                     since_jac = 0
                     jac_evals += 1
-                K1s, it1, c1 = _stage(t + g * h, y, y, K1, g * h, LU, piv, p, wscale, 1.0, max_newton)
+                if predictor >= 1 and h_prev > 0.0 and attempt == 0:
+                    K1g = K1 + (K1 - K1_prev) * (g * h / ((1.0 - g) * h_prev))
+                else:
+                    K1g = K1
+                K1s, it1, c1, eta1 = _stage(t + g * h, y, y, K1g, g * h, LU, piv, p, wscale, tol, max_newton, eta)
                 newton += it1
                 if not c1:
                     continue
                 base = y + h * (1.0 - g) * K1s
-                K2, it2, c2 = _stage(t + h, y, base, K1s, g * h, LU, piv, p, wscale, 1.0, max_newton)
+                if predictor >= 2 and attempt == 0:
+                    K2g = K1s + (K1s - K1) * ((1.0 - g) / g)
+                else:
+                    K2g = K1s
+                K2, it2, c2, eta2 = _stage(t + h, y, base, K2g, g * h, LU, piv, p, wscale, tol, max_newton, eta1)
                 newton += it2
                 if not c2:
                     continue
                 ok = True
+                eta = eta2
                 if it1 + it2 > 6:
                     since_jac = jac_every  # refresh next step
                 break
             if not ok:
                 hh = 0.5 * h
                 halved += 1
+                h_prev = 0.0  # no extrapolation across a failed step
                 if hh < h_nom / 2.0**MAX_HALVINGS:
-                    return Y[:k], 3, t, steps, jac_evals, newton, halved, LU, piv
+                    return Y[:k], R[:k], 3, t, steps, jac_evals, newton, halved, LU, piv
                 continue
             y = base + h * g * K2
+            K1_prev = K1s
+            h_prev = h
             K1 = K2
             t += h
             steps += 1
@@ -194,24 +255,39 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
             for i in range(n):
                 if not math.isfinite(y[i]):
                     Y[k] = y  # the diverged state, so that the message names where it went
-                    return Y[: k + 1], 1, t, steps, jac_evals, newton, halved, LU, piv
+                    R[k] = K1
+                    return Y[: k + 1], R[: k + 1], 1, t, steps, jac_evals, newton, halved, LU, piv
             for i in range(n_dof):
                 if abs(y[i]) > limit_q[i]:
                     Y[k] = y  # the diverged state, so that the message names where it went
-                    return Y[: k + 1], 2, t, steps, jac_evals, newton, halved, LU, piv
+                    R[k] = K1
+                    return Y[: k + 1], R[: k + 1], 2, t, steps, jac_evals, newton, halved, LU, piv
         t = t_end
         Y[k] = y
+        R[k] = K1
     lu_state[0] = h_lu
     lu_state[1] = since_jac
-    return Y, 0, t, steps, jac_evals, newton, halved, LU, piv
+    lu_state[2] = 1.0
+    lu_state[3] = h_prev
+    lu_state[4] = max(eta, 0.0)
+    kstate[0] = K1
+    kstate[1] = K1_prev
+    return Y, R, 0, t, steps, jac_evals, newton, halved, LU, piv
 
 
 class SDIRK(Integrator):
     """The compiled SDIRK of this module (the registry's ``"sdirk"``); ``rtol`` is its Newton tolerance relative to
-    the state's scale, ``substeps`` its steps per output sample."""
+    the state's scale, ``substeps`` its steps per output sample. ``predictor`` and ``newton_kappa``: the stage
+    predictor and the Newton stopping test of :func:`sdirk_integrate` (class defaults :data:`PREDICTOR`,
+    :data:`NEWTON_KAPPA`; an instance may set others, as the benchmarks' comparisons do).
+
+    Its info carries ``rates`` (n_t, 2 n_dof): the derivative of the state at each sample from the method (the
+    last stage, :func:`sdirk_integrate`), which :func:`lumped.solve.run` reports as the acceleration."""
 
     name = "sdirk"
     compiled_rhs = True
+    predictor = PREDICTOR
+    newton_kappa = NEWTON_KAPPA
 
     def first_use_compiles(self) -> bool:
         return not sdirk_integrate.signatures
@@ -222,17 +298,20 @@ class SDIRK(Integrator):
         n = y0.size
         chunks = np.array_split(np.arange(t_out.size), min(200, max(1, t_out.size // 50)))
         Y = np.empty((t_out.size, n))
+        R = np.empty((t_out.size, n))
         Y[0] = y0
         y = y0
         steps = jac_evals = newton = halved = 0
-        LU, piv, lu_state = np.empty((0, 0)), np.empty(0, dtype=np.int64), np.zeros(2)
+        LU, piv, lu_state = np.empty((0, 0)), np.empty(0, dtype=np.int64), np.zeros(5)
+        kstate = np.zeros((2, n))
         for idx in chunks:
             lo = max(idx[0] - 1, 0)
             seg = t_out[lo : idx[-1] + 1]
             if seg.size < 2:
                 continue
-            Ys, status, t_stop, s, je, ne, ha, LU, piv = sdirk_integrate(
-                y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits, LU, piv, lu_state
+            Ys, Rs, status, t_stop, s, je, ne, ha, LU, piv = sdirk_integrate(
+                y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits, LU, piv, lu_state, kstate,
+                int(self.predictor), float(self.newton_kappa)
             )
             steps += s
             jac_evals += je
@@ -241,8 +320,10 @@ class SDIRK(Integrator):
             if status != 0:
                 check_divergence(status, t_stop, Ys[-1] if len(Ys) else y, p, limits)
             Y[lo : idx[-1] + 1] = Ys
+            R[lo : idx[-1] + 1] = Rs  # Rs[0] is the previous call's last K2 (kstate), the same row
             y = Ys[-1].copy()
             if advance is not None:
                 advance(seg[-1] - seg[0])
         return Y, {"steps": steps, "jacobians": jac_evals, "newton_iterations": newton, "halved_steps": halved,
-                   "substeps": substeps, "rtol": rtol}
+                   "substeps": substeps, "rtol": rtol, "predictor": int(self.predictor),
+                   "newton_kappa": float(self.newton_kappa), "rates": R}
