@@ -4,16 +4,19 @@ statistics as a refined run of the same equations? In one process, no timing bey
     python benchmarks/sdirk_convergence.py [--design PATH] [--run lumped_ltca] [--variants NAME,...]
                                            [--ref-substeps 8] [--ref-rtol 1e-9]
 
-Each variant runs golden run ``--run``'s short case (:data:`comparison.regress.SHORT_RUNS`: 0.25 s of vp360) and
-its guarded statistics (:func:`comparison.regress.statistics`: output speed mean and mesh-band ripple, output
+Each variant runs golden run ``--run``'s short case (:data:`comparison.regress.SHORT_RUNS`: 0.25 s of vp360) and its
+guarded statistics (:func:`comparison.regress.statistics`: output speed mean and mesh-band ripple, output
 acceleration mesh band, mesh force mean, crank order and mesh band, loaded TE, bearing loads) are compared with the
 reference: the same model integrated by the unchanged scheme (no predictor, displacement test) at ``--ref-substeps``
 steps per 50 us sample (h/4 at the default 8) and Newton tolerance ``--ref-rtol``. Printed per statistic: the
 variant's deviation from the reference as a fraction of the golden's bound (``comparison.regress.guard_bound``), the
 worst of them, and the run's counts. A variant meets the reference when every statistic is within half its golden's
-bound of it (:data:`ACCEPT_FRACTION`). ``f(y)`` in a variant's name: its output acceleration is recomputed as the
-right-hand side at the sampled state (the scheme before the stage-derivative output), for comparison.
-"""
+bound farther from it than the scheme before (no predictor, displacement test, two steps per sample) is
+(:data:`ACCEPT_FRACTION`): at the shipped step (25 us) that scheme's own distance from the reference (1.9% of the
+output acceleration's mesh band) is far beyond the goldens' bounds (1e-4 of it), so the goldens check that the
+scheme is unchanged and this script that a changed one converges to the same equations. ``f(y)`` in a variant's
+name: its output acceleration is recomputed as the right-hand side at the sampled state (the scheme before the
+stage-derivative output), for comparison."""
 
 from __future__ import annotations
 
@@ -29,7 +32,8 @@ from reducer import kinematics as kin
 from reducer.design import DEFAULT_DESIGN, load_design
 
 ACCEPT_FRACTION = 0.5
-"""A variant meets the reference when every statistic is within this fraction of its golden bound of it."""
+"""A variant meets the reference when every statistic is within this fraction of its golden bound of the distance
+of the scheme before (``before``) from it."""
 
 # name: (substeps, predictor, newton kappa (< 0 displacement test), acceleration from f(y))
 VARIANTS = {
@@ -40,6 +44,8 @@ VARIANTS = {
     "p1-rate1": (2, 1, 1.0, False),
     "p1-rate0.1": (2, 1, 0.1, False),
     "p2-rate0.1": (2, 2, 0.1, False),
+    "p2-rate0.3": (2, 2, 0.3, False),
+    "p2-rate1": (2, 2, 1.0, False),
     "p1-1step": (1, 1, -1.0, False),
     "p1-rate0.1-1step": (1, 1, 0.1, False),
     "p1-rate1-1step": (1, 1, 1.0, False),
@@ -87,10 +93,14 @@ def main(argv: list[str] | None = None) -> int:
           f"rtol {args.ref_rtol:g}, {ref_ds.attrs['lumped_newton_iterations']} Newton iterations, {wall:.1f} s")
     ref_rows = sorted(((abs(entry["value"] - ref[key]) / regress.guard_bound(key, entry), key) for key, entry in
                        golden.items() if key in ref), reverse=True)
-    print(f"the golden against the reference: worst |golden - reference| / bound {ref_rows[0][0]:.3g} ({ref_rows[0][1]})")
+    print(f"the golden against the reference: worst |golden - reference| / bound {ref_rows[0][0]:.3g} "
+          f"({ref_rows[0][1]})")
+    before = _run(design, args.run, substeps=2, predictor=0, kappa=-1.0)[1]
     for name in args.variants.split(","):
         substeps, predictor, kappa, fy = VARIANTS[name]
         ds, stats, wall = _run(design, args.run, substeps=substeps, predictor=predictor, kappa=kappa, fy=fy)
+        excess = max((abs(stats[k] - ref[k]) - abs(before[k] - ref[k])) / regress.guard_bound(k, e)
+                     for k, e in golden.items() if k in stats and k in ref)
         rows = []
         for key, entry in golden.items():
             if key not in stats or key not in ref:
@@ -105,10 +115,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{name}: {a['lumped_steps']} steps, {a['lumped_jacobians']} Jacobians, "
               f"{a['lumped_newton_iterations']} Newton iterations, {wall:.2f} s; worst |variant - reference| / bound "
               f"{worst[0]:.3g} ({worst[1]}: {worst[2]:.8g} against {worst[3]:.8g}, bound {worst[5]:.3g}); "
-              f"worst |variant - golden| / bound {gold_dev:.3g}; worst relative deviation from the reference {rel:.3g}; "
-              f"{'meets' if worst[0] <= ACCEPT_FRACTION else 'does NOT meet'} the reference")
+              f"worst |variant - golden| / bound {gold_dev:.3g}; worst relative deviation from the reference "
+              f"{rel:.3g}; "
+              f"farther from it than the scheme before by at most {excess:.3g} of a bound: "
+              f"{'meets' if excess <= ACCEPT_FRACTION else 'does NOT meet'} the reference")
         for frac, key, s, r, g, b in rows[:4]:
             print(f"    {key}: {s:.9g} (reference {r:.9g}, golden {g:.9g}, bound {b:.3g}): {frac:.3g} of the bound")
+        for _frac, key, s, r, g, b in rows:
+            if abs(s - g) > b:
+                print(f"    beyond its golden's bound: {key}: {s:.9g}, golden {g:.9g} ({abs(s - g) / b:.3g} of the "
+                      f"bound), reference {r:.9g}: |variant - reference| {abs(s - r):.4g}, |before - reference| "
+                      f"{abs(before[key] - r):.4g}, |golden - reference| {abs(g - r):.4g}")
     return 0
 
 

@@ -1,7 +1,8 @@
 """``"sdirk"``, the fast path: a two-stage, L-stable, stiffly accurate SDIRK method of order 2 (Alexander 1977;
 gamma = 1 - 1/sqrt 2) compiled with numba over the *same* :func:`lumped.model.rhs` source as the reference.
 
-Fixed substeps per output sample; simplified Newton with a finite-difference Jacobian
+Fixed substeps per output sample; simplified Newton (stages started from the last two stage derivatives
+extrapolated, a rate-based stopping test: :data:`PREDICTOR`, :data:`NEWTON_KAPPA`) with a finite-difference Jacobian
 (:func:`lumped.compiled.jacobian_compiled`) refreshed every ``jac_every`` steps (and whenever Newton is slow); a small
 LU with partial pivoting written out here (numba has no scipy.linalg). A step whose Newton iteration fails even with
 a fresh Jacobian is halved (down to 2^-:data:`MAX_HALVINGS` of the nominal step: the kinks of the dead zones need
@@ -26,10 +27,15 @@ jitcache.install()  # before the cache=True decorators: the suite's cache stamp 
 MAX_HALVINGS = 12
 REUSE_STEP_RTOL = 1e-6
 """The iteration matrix is rebuilt when the step changes by more than this fraction of the nominal step."""
-PREDICTOR = 0
-"""The stages' starting values (:func:`sdirk_integrate`'s ``predictor``)."""
-NEWTON_KAPPA = -1.0
-"""The Newton stopping test (:func:`sdirk_integrate`'s ``kappa``): < 0 the displacement test."""
+PREDICTOR = 2
+"""The stages' starting values (:func:`sdirk_integrate`'s ``predictor``): both stages extrapolated from the last
+two stage derivatives (0: the last one). With :data:`NEWTON_KAPPA` 0.1 it takes 28% fewer Newton iterations on
+the tooth-pair model and 36% fewer on the Table-2 mesh (``benchmarks/sdirk_convergence.py``, docs/benchmarks.md)."""
+NEWTON_KAPPA = 0.1
+"""The Newton stopping test (:func:`sdirk_integrate`'s ``kappa``): the rate-based test accepting an iterate whose
+estimated error is below 0.1 of the Newton tolerance (< 0: the displacement test, the scheme before). Larger
+values (0.3, 1) save a further 8-18% of the iterations and move the tooth-pair goldens by 1-1.5 of their bounds
+without bringing them closer to a refined run (docs/benchmarks.md, "The judged lumped model")."""
 
 
 @numba.njit(cache=True)
