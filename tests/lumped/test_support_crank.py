@@ -329,9 +329,19 @@ _OLD_BEARING_N1_INPUT = [709.755802581843, 1273.4276471946428]
 _OLD_OUTPUT_SPEED = -0.290031162366011
 
 
-def test_prescribed_results_unchanged(design):
-    """The default (paper's 12 DOF) reproduces the pre-variant code's numbers to round-off (1e-9)."""
+def test_prescribed_results_unchanged(design, monkeypatch):
+    """The default (paper's 12 DOF) reproduces the pre-variant code's numbers to round-off (1e-9) with the sdirk
+    scheme they were made with (no stage predictor, the displacement Newton test); the default scheme (stage
+    predictor, rate-based test: lumped.integrators.sdirk.PREDICTOR, NEWTON_KAPPA) within its Newton tolerance of
+    them (1e-6 of the state's scale; measured 1.9e-9 of the mesh force, bound 1e-7, and 1.6e-7 of the output
+    speed, bound 1e-6)."""
+    from lumped.integrators.sdirk import SDIRK
+
     case = design.case("paper").with_changes(duration_s=0.04, ramp_time_s=0.01)
+    new = solve.run(design, case, case_name="b", stiffness_model="harmonic").isel(time=-1)
+    old_scheme = SDIRK()
+    old_scheme.predictor, old_scheme.newton_kappa = 0, -1.0
+    monkeypatch.setitem(solve.METHODS, "sdirk", old_scheme)
     ds = solve.run(design, case, case_name="b", stiffness_model="harmonic")
     assert len(ds["dof"]) == 12 and ds.attrs["lumped_support_crank"] == "prescribed"
     last = ds.isel(time=-1)
@@ -339,6 +349,8 @@ def test_prescribed_results_unchanged(design):
     assert last["displacement"].values[2:6] == pytest.approx(_OLD_DISPLACEMENT, rel=1e-9)
     assert last["bearing_force"].sel(bearing="n1_input").values == pytest.approx(_OLD_BEARING_N1_INPUT, rel=1e-9)
     assert float(last["output_speed"]) == pytest.approx(_OLD_OUTPUT_SPEED, rel=1e-9)
+    assert new["mesh_force"].values == pytest.approx(_OLD_MESH_FORCE, rel=1e-7)
+    assert float(new["output_speed"]) == pytest.approx(_OLD_OUTPUT_SPEED, rel=1e-6)
 
 
 def test_free_settles_like_the_prescribed_model(design):
