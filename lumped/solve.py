@@ -214,7 +214,18 @@ def run(
     n_t = int(round(case.duration_s * sample_rate_hz)) + 1
     t = np.linspace(0.0, n_t - 1, n_t) / sample_rate_hz
     Y, info = integrate(p, t, method=method, rtol=rtol, substeps=substeps, progress=progress)
-    mesh_f, mesh_d, bear, cont, acc, mesh_w = postprocess_compiled(t, Y, p)
+    elements = info.pop("elements", None)
+    if elements is not None:  # sdirk: the force elements at the samples from within the integration
+        from lumped.integrators.sdirk import split_elements
+
+        first = postprocess_compiled(t[:1], Y[:1], p)
+        mesh_f, mesh_d, bear, cont, mesh_w = split_elements(elements, p.n_plates)
+        for out, row0 in zip((mesh_f, mesh_d, bear, cont, mesh_w), first[:4] + first[5:], strict=True):
+            out[0] = row0[0]
+        acc = np.empty((t.size, model.dof_count(p)))
+        acc[0] = first[4][0]
+    else:
+        mesh_f, mesh_d, bear, cont, acc, mesh_w = postprocess_compiled(t, Y, p)
     n_dof = model.dof_count(p)
     rates = info.pop("rates", None)
     if rates is not None:  # sdirk: the last stage's derivative, not f at the state (Newton residual x stiffness)

@@ -136,9 +136,38 @@ def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton, eta):
     return K, max_newton, False, eta
 
 
+def element_columns(n_plates: int) -> int:
+    """Columns of one sample's force elements (:func:`_sample_elements`) for ``n_plates`` plates."""
+    return 3 * n_plates + 2 * (1 + 2 * n_plates) + 3 * n_plates
+
+
+def split_elements(E: np.ndarray, n_plates: int):
+    """(mesh_f, mesh_d, bearing, contacts, mesh_w) of :func:`lumped.compiled.postprocess_compiled` from the rows
+    ``E`` (n_t, :func:`element_columns`) of :func:`_sample_elements`."""
+    n, n_t = n_plates, E.shape[0]
+    nb = 2 * (1 + 2 * n)
+    return (E[:, :n], E[:, n : 2 * n], E[:, 2 * n : 2 * n + nb].reshape(n_t, 1 + 2 * n, 2),
+            E[:, 2 * n + nb : 3 * n + nb], E[:, 3 * n + nb :].reshape(n_t, n, 3))
+
+
+@numba.njit(cache=True)
+def _sample_elements(t, y, p, row):
+    """The force elements of :func:`lumped.model.evaluate` at the state ``y`` into ``row`` (the layout of
+    :func:`split_elements`)."""
+    n_dof = y.size // 2
+    n = p.n_plates
+    gen, f, d, b, c, w = model.evaluate(t, y[:n_dof].copy(), y[n_dof:].copy(), p)
+    row[:n] = f
+    row[n : 2 * n] = d
+    nb = 2 * (1 + 2 * n)
+    row[2 * n : 2 * n + nb] = b.ravel()
+    row[2 * n + nb : 3 * n + nb] = c
+    row[3 * n + nb :] = w.ravel()
+
+
 @numba.njit(cache=True)
 def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q, LU, piv, lu_state, kstate,
-                    predictor, kappa):
+                    predictor, kappa, elements):
     """Integrate from t_out[0] with y0; returns (Y (n_out, n), R (n_out, n), status, t_stop, steps, jac_evals,
     newton, halved, LU, piv): ``R`` the derivative of the state at each sample from the method (the last stage's
     ``K2``: the method is stiffly accurate, its new state is the last stage's, so ``K2`` is the derivative the step
@@ -160,6 +189,11 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     ((1 - g) h_prev)``); 2 also stage 2 from ``K2_prev`` and ``K1`` extrapolated to its time. ``kappa`` < 0: the
     displacement test of :func:`_stage` at 1 (the Newton tolerance ``rtol``); ``kappa`` > 0: the rate-based test
     at ``kappa`` (the estimated iterate error below ``kappa rtol``).
+
+    ``elements`` (n_out, m): when m > 0, row k >= 1 receives :func:`_sample_elements` at the sample (the force
+    elements of :func:`lumped.model.evaluate` right after the step that reached it, while the tooth-pair mesh's
+    kept contacts are those of the step's last Newton iteration, within the Newton residual of the sample: they
+    serve it instead of a full search, ``reducer.ltca.table_mesh_forces``); row 0 is left to the caller.
 
     ``n_sub`` nominal steps per output interval. A step whose Newton iteration fails even with a fresh
     Jacobian is halved (down to 2^-MAX_HALVINGS of the nominal step; the kinks of the dead zones need this)
@@ -271,6 +305,8 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
         t = t_end
         Y[k] = y
         R[k] = K1
+        if elements.shape[1] > 0:
+            _sample_elements(t, y, p, elements[k])
     lu_state[0] = h_lu
     lu_state[1] = since_jac
     lu_state[2] = 1.0
@@ -288,12 +324,15 @@ class SDIRK(Integrator):
     :data:`NEWTON_KAPPA`; an instance may set others, as the benchmarks' comparisons do).
 
     Its info carries ``rates`` (n_t, 2 n_dof): the derivative of the state at each sample from the method (the
-    last stage, :func:`sdirk_integrate`), which :func:`lumped.solve.run` reports as the acceleration."""
+    last stage, :func:`sdirk_integrate`), which :func:`lumped.solve.run` reports as the acceleration, and (with
+    ``sample_elements``) ``elements`` (n_t, :func:`element_columns`): the force elements at the samples from
+    within the integration (:func:`split_elements`; row 0 left unset: the caller's)."""
 
     name = "sdirk"
     compiled_rhs = True
     predictor = PREDICTOR
     newton_kappa = NEWTON_KAPPA
+    sample_elements = True
 
     def first_use_compiles(self) -> bool:
         return not sdirk_integrate.signatures
@@ -310,6 +349,7 @@ class SDIRK(Integrator):
         steps = jac_evals = newton = halved = 0
         LU, piv, lu_state = np.empty((0, 0)), np.empty(0, dtype=np.int64), np.zeros(5)
         kstate = np.zeros((2, n))
+        E = np.empty((t_out.size, element_columns(p.n_plates) if self.sample_elements else 0))
         for idx in chunks:
             lo = max(idx[0] - 1, 0)
             seg = t_out[lo : idx[-1] + 1]
@@ -317,7 +357,7 @@ class SDIRK(Integrator):
                 continue
             Ys, Rs, status, t_stop, s, je, ne, ha, LU, piv = sdirk_integrate(
                 y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits, LU, piv, lu_state, kstate,
-                int(self.predictor), float(self.newton_kappa)
+                int(self.predictor), float(self.newton_kappa), E[lo : idx[-1] + 1]
             )
             steps += s
             jac_evals += je
@@ -332,4 +372,5 @@ class SDIRK(Integrator):
                 advance(seg[-1] - seg[0])
         return Y, {"steps": steps, "jacobians": jac_evals, "newton_iterations": newton, "halved_steps": halved,
                    "substeps": substeps, "rtol": rtol, "predictor": int(self.predictor),
-                   "newton_kappa": float(self.newton_kappa), "rates": R}
+                   "newton_kappa": float(self.newton_kappa), "rates": R,
+                   **({"elements": E} if self.sample_elements else {})}
