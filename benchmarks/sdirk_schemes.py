@@ -8,7 +8,7 @@ sample elements, timed interleaved in one process (the fastest of each).
 judged column of ``benchmarks/pairs_speed.py``). "before": ``predictor = 0``, ``newton_kappa = -1`` (the
 displacement test), ``sample_elements = False`` (the force elements evaluated after the integration); "after": the
 defaults of :class:`lumped.integrators.sdirk.SDIRK`. Prints each run's time and Newton iterations and the ratio
-before / after of the fastest runs. Whether the scheme converges: ``benchmarks/sdirk_convergence.py``.
+before / after of the fastest runs. Whether the scheme converges: ``comparison/lumped_convergence.py``.
 """
 
 from __future__ import annotations

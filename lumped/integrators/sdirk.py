@@ -30,7 +30,7 @@ REUSE_STEP_RTOL = 1e-6
 PREDICTOR = 2
 """The stages' starting values (:func:`sdirk_integrate`'s ``predictor``): both stages extrapolated from the last
 two stage derivatives (0: the last one). With :data:`NEWTON_KAPPA` 0.1 it takes 28% fewer Newton iterations on
-the tooth-pair model and 36% fewer on the Table-2 mesh (``benchmarks/sdirk_convergence.py``, docs/benchmarks.md)."""
+the tooth-pair model and 36% fewer on the Table-2 mesh (``comparison/lumped_convergence.py``, docs/benchmarks.md)."""
 NEWTON_KAPPA = 0.1
 """The Newton stopping test (:func:`sdirk_integrate`'s ``kappa``): the rate-based test accepting an iterate whose
 estimated error is below 0.1 of the Newton tolerance (< 0: the displacement test, the scheme before). Larger

@@ -1,6 +1,6 @@
 """The sdirk integrator's sampled outputs (lumped/integrators/sdirk.py): the output acceleration from the last
 stage derivative, and the force elements evaluated inside the integration, against the right-hand side and the
-post-processing at the sampled states. Whether the scheme converges: benchmarks/sdirk_convergence.py (too slow
+post-processing at the sampled states. Whether the scheme converges: comparison/lumped_convergence.py (too slow
 for the suite: a refined run per golden; docs/benchmarks.md)."""
 
 from __future__ import annotations

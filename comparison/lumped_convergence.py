@@ -1,8 +1,8 @@
 """Does a variant of the lumped SDIRK (stage predictor, Newton stopping test, step) converge to the same judged
 statistics as a refined run of the same equations? In one process, no timing beyond each run's own.
 
-    python benchmarks/sdirk_convergence.py [--design PATH] [--run lumped_ltca] [--variants NAME,...]
-                                           [--ref-substeps 8] [--ref-rtol 1e-9]
+    python -m comparison.lumped_convergence [--design PATH] [--run lumped_ltca] [--variants NAME,...]
+                                                [--ref-substeps 8] [--ref-rtol 1e-9]
 
 Each variant runs golden run ``--run``'s short case (:data:`comparison.regress.SHORT_RUNS`: 0.25 s of vp360) and its
 guarded statistics (:func:`comparison.regress.statistics`: output speed mean and mesh-band ripple, output
