@@ -44,7 +44,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from reducer.compliance import check_compliance_model
 from reducer.errors import DesignError
+from reducer.fe_law_tables import pair_law_of
 from reducer.gears import InternalPair
 from reducer.kinematics import crank_phase, line_of_action, speed_ratio
 
@@ -207,12 +209,16 @@ MESH_MODELS = ("spring", "tooth_pairs")
 NEWTON_TOL_M = 1e-13  # the tooth-pair statics stops when no coordinate moves by more (m, or rad x 0.1 m)
 
 
-def _tooth_pair_mesh(design):
-    """``gen(theta_c, q) -> (generalised mesh forces (m,), per-plate (N, 6) of reducer.ltca.mesh_forces)``."""
+def _tooth_pair_mesh(design, fe_law=None):
+    """``gen(theta_c, q) -> (generalised mesh forces (m,), per-plate (N, 6) of reducer.ltca.mesh_forces)``; with
+    ``fe_law`` (a :class:`reducer.compliance.FEPairLaw`) the FE pair law's
+    (:func:`reducer.ltca.static_mesh_forces_fe`)."""
     from reducer import ltca
     from reducer.kinematics import plate_tooth_turn
 
     model = ltca.design_model(design)
+    mesh_forces = ltca.static_mesh_forces if fe_law is None else ltca.static_mesh_forces_fe
+    law = model.compliance if fe_law is None else fe_law
     n = design.layout.n_plates
     e = InternalPair.from_design(design).centre_distance
     turns = np.array([plate_tooth_turn(design, i) for i in range(n)])
@@ -222,8 +228,7 @@ def _tooth_pair_mesh(design):
         phi = theta_c + np.array([crank_phase(i, n) for i in range(n)])
         p = OUTPUT_DOFS + PLATE_DOFS * np.arange(n)
         plates = np.column_stack([e * np.cos(phi) + q[p], e * np.sin(phi) + q[p + 1], turns + q[p + 2]])
-        fm = ltca.static_mesh_forces(model.geometry, model.compliance, q[0], q[1], ratio * theta_c + q[2], plates,
-                                     ltca.PAIR_WINDOW_TEETH)
+        fm = mesh_forces(model.geometry, law, q[0], q[1], ratio * theta_c + q[2], plates, ltca.PAIR_WINDOW_TEETH)
         out = np.zeros(q.size)
         out[:3] = fm[:, :3].sum(axis=0)
         out[p], out[p + 1], out[p + 2] = -fm[:, 0], -fm[:, 1], fm[:, 3]
@@ -264,6 +269,7 @@ def solve_statics(
     mesh_stiffness_N_per_m: float | None = None,
     mesh_offset_m: float = 0.0,
     mesh_model: str = "spring",
+    compliance_model: str | None = None,
 ) -> StaticsResult:
     """Solve the quasi-static model at each crank angle.
 
@@ -283,7 +289,10 @@ def solve_statics(
     contact's law): the equilibrium is solved by Newton's method from the spring solution, at each crank angle
     with its own mesh phase (360 crank angles sample 45 phases of the mesh cycle: the crank-order statistics
     average over them); ``mesh_force`` is then the sum of the contact normal forces and ``mesh_force_vector``
-    their resultant on W, as the solvers report them.
+    their resultant on W, as the solvers report them. ``compliance_model`` (None: the default,
+    :data:`reducer.compliance.DEFAULT_COMPLIANCE_MODEL`): the tooth pairs' compliance
+    (:data:`reducer.compliance.COMPLIANCE_MODELS`; ``"fe"``: the design's committed FE pair law,
+    :func:`reducer.ltca.static_mesh_forces_fe`); unused by the spring mesh.
     """
     if mesh_model not in MESH_MODELS:
         raise DesignError(f"statics mesh_model: {mesh_model!r} is not allowed; one of {MESH_MODELS}")
@@ -307,7 +316,8 @@ def solve_statics(
     if not (math.isfinite(k_mesh) and k_mesh > 0 and math.isfinite(mesh_offset_m)):
         raise DesignError(f"statics mesh: stiffness {k_mesh!r} N/m and offset {mesh_offset_m!r} m are not allowed; "
                           "the stiffness must be finite and > 0, the offset finite")
-    pairs = _tooth_pair_mesh(design) if mesh_model == "tooth_pairs" else None
+    compliance_model = check_compliance_model(compliance_model)
+    pairs = _tooth_pair_mesh(design, pair_law_of(design, compliance_model)) if mesh_model == "tooth_pairs" else None
     for j, theta in enumerate(crank_angles):
         K, f, G, bearings, normals, pins = _assemble(
             design, case, float(theta), include_inertia=include_inertia, support_crank=support_crank,
@@ -350,6 +360,7 @@ def solve_statics(
             "mesh_stiffness_N_per_m": k_mesh,
             "mesh_offset_m": mesh_offset_m,
             "mesh_model": mesh_model,
+            **({"compliance_model": compliance_model} if mesh_model == "tooth_pairs" else {}),
         },
     )
 
@@ -358,14 +369,16 @@ def statics_mesh_of(design, case, lumped_options: dict) -> dict:
     """``solve_statics`` mesh options matching a lumped run's options: for ``stiffness_model = "ltca"`` the tooth
     pairs (``mesh_model = "tooth_pairs"``, started from the spring below); for ``"ltca_linear"`` the mean tangent
     stiffness of the LTCA at the case's load and the mean of its excitation (``lumped.model.ltca_tables``);
-    otherwise none (the design's ``k_m``)."""
+    otherwise none (the design's ``k_m``). The run's ``compliance_model`` (None: the default) is the statics'."""
     model = lumped_options.get("stiffness_model") or design.mesh.stiffness_model
     if model not in ("ltca", "ltca_linear"):
         return {}
     from lumped.model import ltca_tables
 
+    compliance_model = check_compliance_model(lumped_options.get("compliance_model"))
+    fe_law = pair_law_of(design, compliance_model)
     if model == "ltca":  # the spring only starts the Newton solve: at least 1 N m per plate (the pairs need no load)
         case = case.with_changes(load_torque_N_m=max(case.load_torque_N_m, float(design.layout.n_plates)))
-    k_mean, _, te_table, _ = ltca_tables(design, case)
+    k_mean, _, te_table, _ = ltca_tables(design, case, fe_law=fe_law)
     spring = {"mesh_stiffness_N_per_m": k_mean, "mesh_offset_m": float(np.mean(te_table))}
-    return {**spring, "mesh_model": "tooth_pairs"} if model == "ltca" else spring
+    return {**spring, "mesh_model": "tooth_pairs", "compliance_model": compliance_model} if model == "ltca" else spring

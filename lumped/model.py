@@ -54,8 +54,10 @@ from numba.extending import overload, register_jitable
 
 from reducer import kinematics as kin
 from reducer import ltca
+from reducer.compliance import FEPairLaw, check_compliance_model
 from reducer.design import MESH_DAMPING_MODELS
 from reducer.errors import DesignError
+from reducer.fe_law_tables import pair_law_of
 from reducer.gears import InternalPair
 from reducer.ltca import (
     PAIR_MAX_CONTACTS,
@@ -64,8 +66,10 @@ from reducer.ltca import (
     PAIR_TABLE_COLUMNS,
     PAIR_WINDOW_TEETH,
     kept_mesh_forces,
+    kept_mesh_forces_fe_into,
     mesh_travel,
     table_mesh_forces,
+    table_mesh_forces_fe_into,
 )
 from reducer.mesh import damping_per_stiffness, mesh_damping  # shared with mbsim; re-exported
 
@@ -159,7 +163,8 @@ class ModelParams(NamedTuple):
     n_table: np.ndarray  # (n_tab,) number of tooth pairs in contact over one mesh cycle (models 2, 3)
     te_table: np.ndarray  # (n_tab,) loaded-TE excitation e(psi) of the LTCA linearisation, m (model 3)
     pair_geometry: object  # reducer.tooth_contact.PairGeometry (model 4; None for the other models)
-    pair_compliance: object  # reducer.compliance.PairCompliance (model 4; None for the other models)
+    pair_compliance: object  # reducer.compliance.PairCompliance or FEPairLaw (model 4; None for the other models)
+    fe_scratch: object  # reducer.ltca.kept_fe_scratch's arrays (model 4 with the FE pair law; None otherwise)
     plate_turn: np.ndarray  # (N,) gamma_i: each plate's teeth turned from its bearing holes, rad (model 4)
     pair_reach: float  # bound on a contact point's distance from W's centre, m (model 4's skipping)
     pair_slack: np.ndarray  # (N, 2, z1) scratch of the exact skipping (reducer.tooth_contact.mesh_contacts)
@@ -191,6 +196,7 @@ def build_params(
     damping_model: str | None = None,
     ishikawa_scaling: str = "mean",
     support_crank: str = "prescribed",
+    compliance_model: str | None = None,
     **overrides: object,
 ) -> ModelParams:
     """Model parameters of ``design`` under operating ``case``.
@@ -207,7 +213,12 @@ def build_params(
     each body is the sum of the contacts' forces along their own normals. ``"ltca_linear"``: the LTCA
     linearised about the case's load per plate along the line of action, ``F = k_t(psi) (delta - e(psi))`` with
     ``e = TE(psi) - F_op / k_t(psi)`` (its tangent stiffness and loaded TE at the operating load,
-    :func:`ltca_tables`; constant damping ``c_m``; it needs a load > 0). ``overrides`` replace any
+    :func:`ltca_tables`; constant damping ``c_m``; it needs a load > 0). ``compliance_model``: the tooth-pair
+    compliance of both LTCA models (:data:`reducer.compliance.COMPLIANCE_MODELS`; default
+    :data:`reducer.compliance.DEFAULT_COMPLIANCE_MODEL`): ``"fe"`` takes the design's committed FE pair law
+    (:func:`reducer.fe_law_tables.pair_law_of`; a design without one is refused) and the mesh solves each plate's
+    closed contacts together with their coupling (:func:`reducer.ltca.kept_mesh_forces_fe_into`); the other
+    models do not use it. ``overrides`` replace any
     :class:`ModelParams` field (tests use them, e.g.
     ``omega_c=0`` or ``c_pb=0``).
     """
@@ -218,6 +229,9 @@ def build_params(
     model = stiffness_model or mesh.stiffness_model
     if model not in STIFFNESS_MODELS:
         raise DesignError(f"mesh stiffness model {model!r} is not allowed; one of {tuple(STIFFNESS_MODELS)}")
+    compliance_model = check_compliance_model(compliance_model)
+    # the FE law only where the tooth pairs are evaluated (its tables read, and checked to exist, only there)
+    fe_law = pair_law_of(design, compliance_model) if model in ("ltca", "ltca_linear") else None
     n = design.layout.n_plates
     k_table = np.ones(1)
     n_table = np.ones(1)
@@ -234,15 +248,14 @@ def build_params(
     te_table = np.zeros(1)
     beta = 0.0
     if model == "ltca_linear":
-        k_mean, k_table, te_table, n_table = ltca_tables(design, case)
+        k_mean, k_table, te_table, n_table = ltca_tables(design, case, fe_law=fe_law)
         c_mesh = mesh_damping(design, model=damping_model, mesh_stiffness=k_mean)
     elif model == "ltca":
         # the mean LTCA tangent stiffness at the load (at least 1 N m per plate: the tooth pairs need no load):
         # the modal analysis's and the damping matrix's mesh stiffness
         torque = max(case.load_torque_N_m / n, 1.0)
-        k_mean = float(ltca.mesh_cycle(ltca.design_model(design), [torque], n_positions=LTCA_POSITIONS)
-                       .k_tangent.mean())
-        beta = damping_per_stiffness(design, case, model=damping_model)
+        k_mean = float(_mesh_cycle(design, [torque], LTCA_POSITIONS, fe_law).k_tangent.mean())
+        beta = damping_per_stiffness(design, case, model=damping_model, fe_law=fe_law)
         c_mesh = beta * k_mean  # the damping at that stiffness (modal analysis, damping matrix)
     else:
         c_mesh = mesh_damping(design, model=damping_model)
@@ -279,7 +292,8 @@ def build_params(
         n_table=np.ascontiguousarray(n_table, dtype=float),
         te_table=np.ascontiguousarray(te_table, dtype=float),
         pair_geometry=None if pair_model is None else pair_model.geometry,
-        pair_compliance=None if pair_model is None else pair_model.compliance,
+        pair_compliance=None if pair_model is None else (pair_model.compliance if fe_law is None else fe_law),
+        fe_scratch=None if pair_model is None or fe_law is None else ltca.kept_fe_scratch(n, ltca.FE_MAX_CLOSED),
         plate_turn=np.array([kin.plate_tooth_turn(design, i) for i in range(n)]),
         pair_reach=pair.gear2.root_diameter / 2 + pair.centre_distance + 2e-3,
         pair_slack=np.zeros((n, 2, design.output_gear.teeth)),
@@ -302,7 +316,7 @@ def build_params(
 
 
 _ARRAY_FIELDS = ("harmonics", "k_table", "n_table", "te_table", "te_phase", "plate_turn")
-_OBJECT_FIELDS = ("pair_geometry", "pair_compliance")  # numba named tuples (or None), kept as they are
+_OBJECT_FIELDS = ("pair_geometry", "pair_compliance", "fe_scratch")  # numba tuples (or None), kept as they are
 # float arrays of that many dimensions (model 4's skipping and kept contacts)
 _SCRATCH_FIELDS = {"pair_slack": 3, "pair_state": 2, "pair_table": 3}
 
@@ -318,12 +332,20 @@ def _plate_torque(design, case, model: str) -> float:
     return torque
 
 
-def ltca_tables(design, case, *, n_positions: int = LTCA_POSITIONS):
+def _mesh_cycle(design, torques, n_positions: int, fe_law):
+    if fe_law is None:
+        return ltca.mesh_cycle(ltca.design_model(design), torques, n_positions=n_positions)
+    return ltca.mesh_cycle(ltca.design_model(design), torques, n_positions=n_positions, compliance_model="fe",
+                           fe_law=fe_law)
+
+
+def ltca_tables(design, case, *, n_positions: int = LTCA_POSITIONS, fe_law=None):
     """(k_mean N/m, k_table (n,) k_t / k_mean, te_table (n,) m, n_table (n,) pairs) over one mesh cycle, uniform in
     the mesh phase, from the LTCA at the case's load per plate (``stiffness_model = "ltca_linear"``; the statics
-    of :mod:`comparison.statics` takes its mean stiffness and offset for either LTCA model)."""
+    of :mod:`comparison.statics` takes its mean stiffness and offset for either LTCA model); ``fe_law`` (a
+    :class:`reducer.compliance.FEPairLaw`): the LTCA with the FE pair law, else the potential-energy one."""
     torque = _plate_torque(design, case, "ltca_linear")
-    cyc = ltca.mesh_cycle(ltca.design_model(design), [torque], n_positions=n_positions)
+    cyc = _mesh_cycle(design, [torque], n_positions, fe_law)
     k_t = cyc.k_tangent[:, 0]
     f_op = torque / cyc.rb1
     te = cyc.te[:, 0] - f_op / k_t
@@ -349,6 +371,12 @@ def with_overrides(p: ModelParams, **overrides: object) -> ModelParams:
         values[key] = np.array(values[key], dtype=float, order="C")  # a copy: each params owns its scratch
         if values[key].ndim != ndim:
             raise DesignError(f"{key}: {values[key].ndim}-D array is not allowed; must be {ndim}-D")
+    if values["fe_scratch"] is not None:
+        values["fe_scratch"] = tuple(np.array(a, order="C") for a in values["fe_scratch"])  # a copy, as above
+    if (values["fe_scratch"] is None) != (values["pair_compliance"] is None
+                                          or not isinstance(values["pair_compliance"], FEPairLaw)):
+        raise DesignError("fe_scratch: must be given (reducer.ltca.kept_fe_scratch) exactly when pair_compliance is "
+                          "a reducer.compliance.FEPairLaw")
     if values["harmonics"].size == 0:
         values["harmonics"] = np.zeros(1)
     values[_BASE_FIELD] = np.ascontiguousarray(values[_BASE_FIELD], dtype=float).reshape(-1, 2)
@@ -458,27 +486,78 @@ def _radial_dead_zone(ux, uy, clearance):
 
 
 def pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out, slack,
-                     acc):
-    """:func:`reducer.ltca.kept_mesh_forces` when the params carry the tooth pairs (``g`` not None); else nothing.
-    Returns the contacts kept in ``table``.
+                     acc, fs, i):
+    """Plate ``i``'s tooth forces when the params carry the tooth pairs (``g`` not None), else nothing: with the
+    potential-energy compliance (``pc`` a :class:`reducer.compliance.PairCompliance`)
+    :func:`reducer.ltca.kept_mesh_forces`, with the FE pair law (``pc`` a :class:`reducer.compliance.FEPairLaw`)
+    :func:`reducer.ltca.kept_mesh_forces_fe_into` with the scratch ``fs`` (``ModelParams.fe_scratch``). Returns the
+    contacts kept in ``table``.
 
-    Compiled, the choice is made by type: params built for another mesh model (``pair_geometry`` None) compile a
-    call that does nothing, and their compiled code carries none of the tooth-pair arrays."""
-    if g is not None:
-        return kept_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
-                                slack, acc)
-    return 0
+    Compiled, the choice is made by type (the stub's :func:`overload`): params built for another mesh model
+    (``pair_geometry`` None) compile a call that does nothing, and their compiled code carries none of the
+    tooth-pair arrays; the potential-energy params none of the FE law's (``fs`` None)."""
+    if g is None:
+        return 0
+    if isinstance(pc, FEPairLaw):
+        return _fe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table,
+                                    out, slack, acc, fs, i)
+    return kept_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                            slack, acc)
 
 
 def _no_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
-                         slack, acc):
+                         slack, acc, fs, i):
     return 0
+
+
+def _pe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                         slack, acc, fs, i):
+    return kept_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                            slack, acc)
+
+
+def _fe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                         slack, acc, fs, i):
+    return kept_mesh_forces_fe_into(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table,
+                                    out, slack, acc, fs[5], fs[0], fs[1], fs[2], fs[3], fs[4], fs[7][i], fs[8][i])
+
+
+def _is_fe_law(pc) -> bool:
+    return getattr(pc, "instance_class", None) is FEPairLaw
 
 
 @overload(pair_mesh_forces)
 def _pair_mesh_forces_compiled(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
-                               slack, acc):
-    return _no_pair_mesh_forces if isinstance(g, nb_types.NoneType) else kept_mesh_forces
+                               slack, acc, fs, i):
+    if isinstance(g, nb_types.NoneType):
+        return _no_pair_mesh_forces
+    return _fe_pair_mesh_forces if _is_fe_law(pc) else _pe_pair_mesh_forces
+
+
+def pair_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
+    """Plate ``i``'s kept contacts evaluated again near the poses ``ref`` they were found at:
+    :func:`reducer.ltca.table_mesh_forces` (potential-energy compliance) or
+    :func:`reducer.ltca.table_mesh_forces_fe_into` (the FE pair law, ``fs`` its scratch); chosen by type as
+    :func:`pair_mesh_forces`."""
+    if isinstance(pc, FEPairLaw):
+        return _fe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
+                                beta, out)
+    return table_mesh_forces(table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out)
+
+
+def _pe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
+    return table_mesh_forces(table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out)
+
+
+def _fe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
+    return table_mesh_forces_fe_into(pc, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta,
+                                     out, fs[0], fs[2], fs[4], fs[6], fs[7][i], fs[8][i])
+
+
+@overload(pair_table_forces)
+def _pair_table_forces_compiled(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
+                                beta, out):
+    return _fe_table_forces if _is_fe_law(pc) else _pe_table_forces
 
 
 @register_jitable
@@ -603,8 +682,8 @@ def _tooth_pair_mesh(i, q, v, p, th_c, w_c, phase, e, de, law, gen, mesh_f, cont
     v2x, v2y = -p.a_w * w_c * sph + v[j], p.a_w * w_c * cph + v[j + 1]
     if st[15] > 0.0 and PAIR_SLACK_SAFETY * mesh_travel(st[8:14], q[0], q[1], th1, x2, y2, th2, p.pair_reach) \
             < PAIR_REUSE_TRAVEL:
-        table_mesh_forces(p.pair_table[i], int(st[14]), st[8:14], q[0], q[1], th1, v[0], v[1], w1, x2, y2, th2,
-                          v2x, v2y, v[j + 2], p.mesh_beta, law)
+        pair_table_forces(p.pair_compliance, p.fe_scratch, i, p.pair_table[i], int(st[14]), st[8:14], q[0], q[1],
+                          th1, v[0], v[1], w1, x2, y2, th2, v2x, v2y, v[j + 2], p.mesh_beta, law)
     else:
         _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law)
     mesh_f[i] = law[4]
@@ -636,7 +715,7 @@ def _find_pair_contacts(i, q, v, p, th1, x2, y2, th2, w1, v2x, v2y, law):
     st[0], st[1], st[2], st[3], st[4], st[5] = q[0], q[1], th1, x2, y2, th2
     nc = pair_mesh_forces(p.pair_geometry, p.pair_compliance, q[0], q[1], th1, v[0], v[1], w1, x2, y2, th2,
                           v2x, v2y, v[j + 2], PAIR_WINDOW_TEETH, p.mesh_beta, p.pair_table[i], law, p.pair_slack[i],
-                          acc)
+                          acc, p.fe_scratch, i)
     st[8], st[9], st[10], st[11], st[12], st[13] = q[0], q[1], th1, x2, y2, th2
     st[14] = nc
     st[15] = 1.0

@@ -19,7 +19,7 @@ import json
 import re
 from pathlib import Path
 
-from reducer.compliance import FEPairLaw, fe_pair_law
+from reducer.compliance import FEPairLaw, check_compliance_model, fe_pair_law
 from reducer.digest import fe_pair_law_key
 from reducer.errors import CorruptFileError, DesignError
 from reducer.io import read_npz_with_meta
@@ -91,3 +91,18 @@ def packaged_fe_pair_law(design, options: dict | None = None, root: Path | None 
                           f"(key {key}); compute it with 'python -m fe pairlaw --design PATH' (the extra [fe]; "
                           "cached), or '--write' in a checkout to commit it")
     return fe_pair_law(load_arrays(path, key))
+
+
+def pair_law_of(design, compliance_model: str | None = None) -> FEPairLaw | None:
+    """The FE pair law the solvers evaluate for ``compliance_model`` (None: the default,
+    :data:`reducer.compliance.DEFAULT_COMPLIANCE_MODEL`): the design's committed law for ``"fe"``, None for
+    ``"potential_energy"`` (the potential-energy compliance of :func:`reducer.ltca.design_model`). A design with no
+    committed table under ``"fe"`` is refused in one line naming it, the command that computes tables and the
+    other choice."""
+    if check_compliance_model(compliance_model) != "fe":
+        return None
+    if not has_packaged(design):
+        raise DesignError(f"design {design.name!r}: compliance_model 'fe' needs its FE pair-law tables and none are "
+                          "committed for its numbers; compute them with 'python -m fe pairlaw --design PATH --write' "
+                          "(the extra [fe]) or choose compliance_model 'potential_energy'")
+    return packaged_fe_pair_law(design)

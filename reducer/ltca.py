@@ -876,14 +876,16 @@ def mesh_forces_fe(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
     """:func:`mesh_forces` with the FE-informed pair law (``law`` a :class:`reducer.compliance.FEPairLaw` in
     place of the potential-energy compliance): the same arguments, the same ``out`` columns.
 
-    Each contact of the window with a negative gap carries ``F_c = Phi_c(delta_c) + beta k_c v_c`` with ``delta_c =
-    -gap_c - sum_d K_cd F_d`` (the coupling of the other loaded contacts), ``Phi_c`` the FE single-pair law at its
-    position and ``k_c`` its slope (the damping per unit stiffness ``beta`` as in :func:`contact_load`): a small
-    piecewise-linear system, solved by Newton's method (:func:`_fe_newton`, exact in a few iterations). Not the
-    lumped mesh's or the statics' (docs/fe-validation.md section 4: the involute contact has it as an option,
-    through :func:`fe_loads_into`). This form allocates its scratch
-    per call; :func:`mesh_forces_fe_into` takes it from the caller (for kernels compiled without reference
-    counting)."""
+    Each contact of the window with a negative gap carries ``F_c = Phi_c(delta_c) (1 + beta v_c / delta_c)`` with
+    ``delta_c = -gap_c - sum_d K_cd F_d`` (the coupling of the other loaded contacts), ``Phi_c`` the FE single-pair
+    law at its position, ``v_c`` the closing speed and ``beta`` the damping per unit stiffness as in
+    :func:`contact_load`, here per unit of the pair's secant stiffness ``Phi_c / delta_c`` (the potential-energy
+    law's one stiffness; the tangent would jump at the law's tabulated loads, and the damping force with it, which
+    leaves the loads with no solution there): a small piecewise-smooth system, solved by Newton's method
+    (:func:`_fe_newton`). The lumped mesh's with the FE pair law (through :func:`kept_mesh_forces_fe_into`), the
+    statics' (:func:`static_mesh_forces_fe`) and the involute contact's (through :func:`fe_loads_into`). This form
+    allocates its scratch per call; :func:`mesh_forces_fe_into` takes it from the caller (for kernels compiled
+    without reference counting)."""
     scratch = fe_scratch(FE_MAX_CLOSED)
     mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                         slack, acc, np.empty((2, 2), dtype=np.int64), scratch[0], scratch[1], scratch[2], scratch[3],
@@ -911,7 +913,9 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
                         slack, acc, win, vec, ints, ok, K, J):
     """:func:`mesh_forces_fe` with every array owned by the caller (no allocation; :func:`fe_scratch` makes them
     once): ``win`` (2, 2) int64, ``vec`` (6, n), ``ints`` (2, n) int64, ``ok`` (n,) bool, ``K`` and ``J`` (n, n),
-    ``n`` at least the closed contacts of one plate (more raise ValueError: never a truncated sum)."""
+    ``n`` at least the closed contacts of one plate (more raise ValueError: never a truncated sum). Returns the
+    number ``m`` of closed contacts, left at the top of ``table`` with their positions in ``vec[0]`` (mirrored),
+    ``vec[1]``, which carry in ``ok``, their loads in ``vec[3]`` and their coupling in ``K[:m, :m]``."""
     for q in range(6):
         out[q] = 0.0
     mesh_window(g, x1, y1, th1, x2, y2, window, win)
@@ -926,7 +930,7 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
                     table[c, col] = tmp
             m += 1
     if m == 0:
-        return
+        return 0
     if m > K.shape[0] or m > vec.shape[1]:
         raise ValueError("reducer.ltca.mesh_forces_fe_into: more closed contacts than its scratch holds")
     closing, f = vec[2], vec[3]
@@ -937,6 +941,14 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
         closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
     fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J, False)
+    _fe_sum_into(table, m, f, out)
+    return m
+
+
+@register_jitable(_nrt=False)
+def _fe_sum_into(table, m, f, out):
+    """The loads ``f`` of the ``m`` contacts at the top of ``table`` summed into ``out`` (the columns of
+    :func:`mesh_forces`)."""
     for c in range(m):
         if f[c] <= 0.0:
             continue
@@ -946,6 +958,71 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
         out[3] += f[c] * table[c, C_ARM2]
         out[4] += f[c]
         out[5] += 1.0
+
+
+FE_KEEP_ROWS = 3
+"""Rows of the kept state of :func:`kept_mesh_forces_fe_into` per contact: mirrored position, carries (0/1), load."""
+
+
+@register_jitable
+def kept_fe_scratch(n_plates, n):
+    """The lumped mesh's scratch of the FE pair law for ``n_plates`` plates of up to ``n`` closed contacts each:
+    :func:`fe_scratch`'s five arrays, then ``win`` (2, 2) int64, ``gaps`` (n, N_COLUMNS) (the moved gaps of
+    :func:`table_mesh_forces_fe_into`), ``keep`` (n_plates, FE_KEEP_ROWS, n) and ``keep_K`` (n_plates, n, n) (each
+    plate's kept contacts' state and coupling, :func:`kept_mesh_forces_fe_into`)."""
+    vec, ints, ok, K, J = fe_scratch(n)
+    return (vec, ints, ok, K, J, np.zeros((2, 2), dtype=np.int64), np.zeros((n, N_COLUMNS)),
+            np.zeros((n_plates, FE_KEEP_ROWS, n)), np.zeros((n_plates, n, n)))
+
+
+@register_jitable(_nrt=False)
+def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                             slack, acc, win, vec, ints, ok, K, J, keep, keep_K):
+    """:func:`mesh_forces_fe_into`, keeping its closed contacts for :func:`table_mesh_forces_fe_into`: their rows at
+    the top of ``table``, per contact in ``keep`` (FE_KEEP_ROWS, n) its mirrored position, whether it carries (the
+    smallest gap of its flank) and its load, their coupling in ``keep_K`` (n, n). Returns their number. The same
+    forces as :func:`mesh_forces_fe_into` (the same call)."""
+    m = mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                            slack, acc, win, vec, ints, ok, K, J)
+    for c in range(m):
+        keep[0, c] = vec[0, c]
+        keep[1, c] = 1.0 if ok[c] else 0.0
+        keep[2, c] = vec[3, c]
+        for d in range(m):
+            keep_K[c, d] = K[c, d]
+    return m
+
+
+@register_jitable(_nrt=False)
+def table_mesh_forces_fe_into(law, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out,
+                              vec, ok, J, gaps, keep, keep_K):
+    """:func:`table_mesh_forces` for the FE pair law: the ``nc`` contacts that :func:`kept_mesh_forces_fe_into` kept
+    at the poses ``ref``, each gap moved to first order as there, their closing speeds at the new state, their
+    positions, which carry and their coupling those of ``ref`` (the positions move by the travel over a pitch,
+    below 1e-6 of a pitch at PAIR_REUSE_TRAVEL), their loads solved again by Newton's method from the kept ones
+    (:func:`_fe_newton_into`; one step and its check, the law being piecewise linear). Scratch ``vec``, ``ok``,
+    ``J`` as :func:`mesh_forces_fe_into`, ``gaps`` (n, N_COLUMNS) (only its gap column is used)."""
+    for q in range(6):
+        out[q] = 0.0
+    if nc == 0:
+        return
+    dx1, dy1, dth1 = x1 - ref[0], y1 - ref[1], th1 - ref[2]
+    dx2, dy2, dth2 = x2 - ref[3], y2 - ref[4], th2 - ref[5]
+    q, closing, f = vec[0], vec[2], vec[3]
+    for c in range(nc):
+        px, py = table[c, C_PX], table[c, C_PY]
+        fx, fy = table[c, C_FX], table[c, C_FY]
+        d1x, d1y = dx1 - dth1 * (py - ref[1]), dy1 + dth1 * (px - ref[0])
+        d2x, d2y = dx2 - dth2 * (py - ref[4]), dy2 + dth2 * (px - ref[3])
+        gaps[c, C_GAP] = table[c, C_GAP] + (d1x - d2x) * fx + (d1y - d2y) * fy
+        u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
+        u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
+        closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
+        q[c] = keep[0, c]
+        ok[c] = keep[1, c] > 0.0
+        f[c] = keep[2, c]
+    _fe_newton_into(law, q, keep_K, gaps, closing, beta, ok, nc, f, J, vec[4], vec[5], True)
+    _fe_sum_into(table, nc, f, out)
 
 
 @register_jitable(_nrt=False)
@@ -964,8 +1041,9 @@ def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J, warm
 
 @register_jitable
 def _fe_newton(law, q, K, table, closing, beta, ok, m, f):
-    """Loads ``f`` (m,) with ``f_c = max(0, Phi_c(-gap_c - sum_d K_cd f_d) + beta k_c v_c)``: Newton's method on the
-    piecewise-linear law (the damping's slope held), from the uncoupled loads; Gaussian elimination in place."""
+    """Loads ``f`` (m,) with ``f_c = max(0, Phi_c(delta_c) (1 + beta v_c / delta_c))``, ``delta_c = -gap_c - sum_d
+    K_cd f_d`` (the damping at the pair's secant stiffness ``Phi_c / delta_c``): Newton's method with the exact
+    derivative, from the uncoupled loads; Gaussian elimination in place."""
     J = np.empty((m, m))
     r = np.empty(m)
     slope = np.empty(m)
@@ -984,8 +1062,9 @@ def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm
             continue
         f[c] = 0.0
         if ok[c]:
-            fc, kc = pair_law_load(law, q[c], -table[c, C_GAP])
-            f[c] = max(fc + beta * kc * closing[c], 0.0) if fc > 0.0 else 0.0
+            delta = -table[c, C_GAP]
+            fc, kc = pair_law_load(law, q[c], delta)
+            f[c] = max(fc * (1.0 + beta * closing[c] / delta), 0.0) if fc > 0.0 else 0.0
     for _ in range(30):
         worst = 0.0
         scale = 0.0
@@ -994,10 +1073,18 @@ def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm
             for d in range(m):
                 delta -= K[c, d] * f[d]
             fc, kc = pair_law_load(law, q[c], delta)
-            g = fc + beta * kc * closing[c]
-            on = ok[c] and fc > 0.0 and g > 0.0
+            on = ok[c] and fc > 0.0  # then delta > 0 (the law carries only a positive approach)
+            g = 0.0
+            if on:
+                # the damping beta times the pair's secant stiffness F/delta: continuous in the approach (the
+                # tangent k_c jumps at the law's tabulated loads, and beta k_c v_c with it: no solution there)
+                bv = beta * closing[c] / delta
+                g = fc * (1.0 + bv)
+                on = g > 0.0
+                slope[c] = kc * (1.0 + bv) - fc * bv / delta if on else 0.0
+            else:
+                slope[c] = 0.0
             r[c] = f[c] - (g if on else 0.0)
-            slope[c] = kc if on else 0.0
             worst = max(worst, abs(r[c]))
             scale = max(scale, abs(f[c]), abs(g) if on else 0.0)
         if worst <= 1e-12 * scale:

@@ -40,15 +40,18 @@ def mesh_damping(design, *, model: str | None = None, mesh_stiffness: float | No
 __all__ = ["mesh_damping"]
 
 
-def damping_per_stiffness(design, case, *, model: str | None = None) -> float:
+def damping_per_stiffness(design, case, *, model: str | None = None, fe_law=None) -> float:
     """``beta = c_m / k_ref`` (s): the mesh damping per unit mesh stiffness of the tooth-pair models (the involute
     contact of :mod:`mbsim.contacts.involute_kernel` and the lumped LTCA mesh law, ``stiffness_model = "ltca"``), so
     that each pair is damped in proportion to its stiffness. ``"table"``: Table 2's ``c_m`` over its ``k_m``;
     ``"ratio"``: Eq. 14's ``c_m`` at the LTCA's mean tangent stiffness over that stiffness (the mesh mode then has the
-    design's damping ratio about the loaded state). ``model`` overrides the design's ``mesh.damping_model``."""
+    design's damping ratio about the loaded state). ``model`` overrides the design's ``mesh.damping_model``.
+    ``fe_law`` (a :class:`reducer.compliance.FEPairLaw`): that LTCA stiffness from the LTCA with the FE pair law."""
     model = model or design.mesh.damping_model
     if model == "table":
         return design.mesh.damping_N_s_per_m / design.mesh.mean_stiffness_N_per_m
     torque = case.load_torque_N_m / design.layout.n_plates
-    k_t = float(ltca.mesh_cycle(ltca.design_model(design), [max(torque, 1.0)], n_positions=32).k_tangent.mean())
+    kw = {} if fe_law is None else {"compliance_model": "fe", "fe_law": fe_law}
+    k_t = float(ltca.mesh_cycle(ltca.design_model(design), [max(torque, 1.0)], n_positions=32, **kw)
+                .k_tangent.mean())
     return mesh_damping(design, model=model, mesh_stiffness=k_t) / k_t
