@@ -1,6 +1,7 @@
 """Where the time of the lumped tooth-pair model goes (``stiffness_model = "ltca"``, the judged column), in one process.
 
     python benchmarks/pairs_speed.py [--design PATH] [--duration 0.5] [--repeats 3] [--no-record]
+    python benchmarks/pairs_speed.py --compliance both [--design PATH] [--duration 0.5] [--repeats 5]
 
 The vp360 case (360 r/min, 1100 N m), free support crank, numba SDIRK. After a warm-up run (numba compile or cache
 load, reported), ``--repeats`` runs interleaved with the fixed reference kernel (``bench_results.reference_seconds``);
@@ -12,6 +13,13 @@ and of one finite-difference Jacobian (at every tenth sample), so that the integ
 Jacobian and, by difference, the Newton iterations with the rest (LU solves, stage arithmetic). The ratio reference
 kernel / run goes to ``benchmarks/results.json`` (``--no-record`` skips it); ``python benchmarks/check.py`` reruns
 0.15 s (:func:`check_measurements`).
+
+``--compliance both``: the tooth-pair compliances against each other instead (issue 20 item 5, "the lumped
+tooth-pair mesh within 10% of today's"): after a warm-up of each, ``--repeats`` runs with the potential-energy
+compliance and with the design's committed FE pair law (``compliance_model = "fe"``) alternated (each round in turn
+first), then one right-hand side of each at the potential-energy run's samples; the ratio potential energy's run
+time over the FE law's (the median of the rounds' ratios; higher is faster, >= 0.909 within 10%) is recorded.
+``--compliance fe`` times the FE law's run alone against the reference kernel, as the default does.
 """
 
 from __future__ import annotations
@@ -55,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--repeats", type=int, default=3, help="runs and reference kernels, interleaved (default 3)")
     ap.add_argument("--no-split", action="store_true", help="time the run only (what check.py runs)")
     ap.add_argument("--no-record", action="store_true", help="do not write benchmarks/results.json")
+    ap.add_argument("--compliance", choices=("potential_energy", "fe", "both"), default="potential_energy",
+                    help="the tooth-pair compliance model (default potential_energy); both: the two against each "
+                         "other, same process")
     return ap
 
 
@@ -62,6 +73,8 @@ def _command(args) -> str:
     cmd = ["python", BENCHMARK]
     if Path(args.design).resolve() != Path(DEFAULT_DESIGN).resolve():
         cmd += ["--design", args.design]
+    if args.compliance != "potential_energy":
+        cmd += ["--compliance", args.compliance, "--repeats", str(args.repeats)]
     return " ".join(cmd + ["--duration", f"{args.duration:g}"] + (["--no-split"] if args.no_split else []))
 
 
@@ -71,7 +84,8 @@ def measure(args, *, out=print) -> list[bench_results.Measurement]:
     case = design.case("vp360").with_changes(duration_s=args.duration)
     out(f"machine: {platform.processor() or platform.machine()}, {platform.system()} {platform.release()}, "
         f"python {platform.python_version()}; {datetime.now(UTC):%Y-%m-%d %H:%M} UTC")
-    p = model.build_params(design, case, stiffness_model="ltca", support_crank="free")
+    p = model.build_params(design, case, stiffness_model="ltca", support_crank="free",
+                           compliance_model=args.compliance)
     t0 = time.perf_counter()
     solve.run(design, case.with_changes(duration_s=min(args.duration, 0.12)), case_name="warm", params=p)
     out(f"warm-up (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
@@ -115,10 +129,69 @@ def measure(args, *, out=print) -> list[bench_results.Measurement]:
         details.update(rhs_us=round(us_rhs, 2), jacobian_us=round(us_jac, 1), jacobian_share=round(jac_s / integ, 3))
     out(f"{bench_results.REFERENCE_KERNEL}: {t_kernel:.3f} s; ratio reference kernel / run {t_kernel / t_run:.3g}")
     where = f"design {design.name}, case vp360, stiffness_model ltca, support crank free, {args.duration:g} s simulated"
+    if args.compliance != "potential_energy":
+        where += f", compliance_model {args.compliance}"
     return [bench_results.Measurement(
         benchmark=BENCHMARK, what=f"reference kernel / lumped ltca run wall time, {where}", ratio=t_kernel / t_run,
         reference=f"{bench_results.REFERENCE_KERNEL}, same process, interleaved", command=_command(args),
         details=details)]
+
+
+def measure_compliances(args, *, out=print) -> list[bench_results.Measurement]:
+    """The lumped ltca run with the potential-energy compliance against the FE pair law, alternated in one process
+    (``--compliance both``); returns the ratio potential energy's run time over the FE law's."""
+    import os
+    import statistics
+
+    design = load_design(args.design)
+    case = design.case("vp360").with_changes(duration_s=args.duration)
+    out(f"machine: {platform.processor() or platform.machine()}, {platform.system()} {platform.release()}, "
+        f"python {platform.python_version()}; {datetime.now(UTC):%Y-%m-%d %H:%M} UTC, load {os.getloadavg()[0]:.1f}")
+    laws = ("potential_energy", "fe")
+    params = {c: model.build_params(design, case, stiffness_model="ltca", support_crank="free", compliance_model=c)
+              for c in laws}
+    for c in laws:
+        t0 = time.perf_counter()
+        solve.run(design, case.with_changes(duration_s=min(args.duration, 0.12)), case_name="warm", params=params[c])
+        out(f"warm-up {c} (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
+    times = {c: [] for c in laws}
+    runs = {}
+    for r in range(args.repeats):
+        for c in laws if r % 2 == 0 else laws[::-1]:
+            t0 = time.perf_counter()
+            ds = solve.run(design, case, case_name="bench", params=params[c])
+            times[c].append(time.perf_counter() - t0)
+            if times[c][-1] == min(times[c]):
+                runs[c] = ds  # the fastest run's attributes
+    ratios = [a / b for a, b in zip(times["potential_energy"], times["fe"], strict=True)]
+    median = statistics.median(ratios)
+    best = min(times["potential_energy"]) / min(times["fe"])
+    details = {"load_average": round(os.getloadavg()[0], 2), "best_over_best_ratio": round(best, 4)}
+    for c in laws:
+        a = runs[c].attrs
+        counts = {k: int(a[f"lumped_{k}"]) for k in ("steps", "jacobians", "newton_iterations") if f"lumped_{k}" in a}
+        out(f"{c}: run {min(times[c]):.3f} s (fastest of {args.repeats}), integration "
+            f"{float(a['lumped_integration_wall_time_s']):.3f} s; " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+        details[f"run_s_{c}"] = round(min(times[c]), 4)
+        details.update({f"{k}_{c}": v for k, v in counts.items()})
+    ds = runs["potential_energy"]
+    Y = np.ascontiguousarray(np.concatenate([ds["displacement"].values, ds["velocity"].values], axis=1))
+    t = np.array(ds["time"].values)
+    for c in laws:
+        q = model.with_overrides(params[c], pair_state=np.zeros_like(params[c].pair_state))
+        _rhs_along(t[:3], Y[:3], q)
+        t0 = time.perf_counter()
+        _rhs_along(t, Y, q)
+        us = (time.perf_counter() - t0) / t.size * 1e6
+        details[f"rhs_us_{c}"] = round(us, 2)
+        out(f"{c}: one right-hand side {us:.1f} us (full tooth-pair evaluations at the potential-energy run's samples)")
+    out(f"ratio potential energy / FE law run time: {median:.3f} median of the rounds, {best:.3f} best over best "
+        "(>= 0.909: within 10%)")
+    where = f"design {design.name}, case vp360, stiffness_model ltca, support crank free, {args.duration:g} s simulated"
+    return [bench_results.Measurement(
+        benchmark=BENCHMARK, what=f"lumped ltca run, FE pair law against the potential-energy compliance, {where}",
+        ratio=median, reference="the same run with the potential-energy compliance, same process, alternated (median "
+                                "of the rounds' ratios)", command=_command(args), details=details)]
 
 
 def check_measurements(out=print) -> list[bench_results.Measurement]:
@@ -130,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.repeats < 1:
         raise SystemExit("--repeats: must be at least 1")
-    measurements = measure(args)
+    measurements = measure_compliances(args) if args.compliance == "both" else measure(args)
     if not args.no_record:
         bench_results.record_all(measurements)
     return 0

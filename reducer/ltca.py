@@ -960,48 +960,91 @@ def _fe_sum_into(table, m, f, out):
         out[5] += 1.0
 
 
-FE_KEEP_ROWS = 3
-"""Rows of the kept state of :func:`kept_mesh_forces_fe_into` per contact: mirrored position, carries (0/1), load."""
+FE_KEEP_ROWS = 4
+"""Rows of the kept state of :func:`kept_mesh_forces_fe_into` per contact: mirrored position, carries (0/1), load,
+the row pivot of the kept Newton matrix's factorisation."""
 
 
 @register_jitable
 def kept_fe_scratch(n_plates, n):
     """The lumped mesh's scratch of the FE pair law for ``n_plates`` plates of up to ``n`` closed contacts each:
     :func:`fe_scratch`'s five arrays, then ``win`` (2, 2) int64, ``gaps`` (n, N_COLUMNS) (the moved gaps of
-    :func:`table_mesh_forces_fe_into`), ``keep`` (n_plates, FE_KEEP_ROWS, n) and ``keep_K`` (n_plates, n, n) (each
-    plate's kept contacts' state and coupling, :func:`kept_mesh_forces_fe_into`)."""
+    :func:`table_mesh_forces_fe_into`), ``keep`` (n_plates, FE_KEEP_ROWS, n), ``keep_K`` and ``keep_LU`` (n_plates,
+    n, n) (each plate's kept contacts' state, coupling and factorised Newton matrix,
+    :func:`kept_mesh_forces_fe_into`)."""
     vec, ints, ok, K, J = fe_scratch(n)
     return (vec, ints, ok, K, J, np.zeros((2, 2), dtype=np.int64), np.zeros((n, N_COLUMNS)),
-            np.zeros((n_plates, FE_KEEP_ROWS, n)), np.zeros((n_plates, n, n)))
+            np.zeros((n_plates, FE_KEEP_ROWS, n)), np.zeros((n_plates, n, n)), np.zeros((n_plates, n, n)))
 
 
 @register_jitable(_nrt=False)
 def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
-                             slack, acc, win, vec, ints, ok, K, J, keep, keep_K):
+                             slack, acc, win, vec, ints, ok, K, J, keep, keep_K, keep_LU):
     """:func:`mesh_forces_fe_into`, keeping its closed contacts for :func:`table_mesh_forces_fe_into`: their rows at
     the top of ``table``, per contact in ``keep`` (FE_KEEP_ROWS, n) its mirrored position, whether it carries (the
-    smallest gap of its flank) and its load, their coupling in ``keep_K`` (n, n). Returns their number. The same
-    forces as :func:`mesh_forces_fe_into` (the same call)."""
+    smallest gap of its flank), its load and a row pivot, their coupling in ``keep_K`` (n, n) and the Newton
+    matrix ``I + S K`` at the solution (``S`` the loads' slopes in their approach) factorised in ``keep_LU`` (n, n).
+    Returns their number. The same forces as :func:`mesh_forces_fe_into` (the same call)."""
     m = mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                             slack, acc, win, vec, ints, ok, K, J)
+    slope = vec[5]  # at the solution: _fe_newton_into's last check
     for c in range(m):
         keep[0, c] = vec[0, c]
         keep[1, c] = 1.0 if ok[c] else 0.0
         keep[2, c] = vec[3, c]
         for d in range(m):
             keep_K[c, d] = K[c, d]
+            keep_LU[c, d] = slope[c] * K[c, d] + (1.0 if d == c else 0.0)
+    _lu_into(keep_LU, m, keep[3])
     return m
 
 
 @register_jitable(_nrt=False)
+def _lu_into(A, m, piv):
+    """``A[:m, :m]`` factorised in place (Gaussian elimination with partial pivoting: L below the diagonal, U on and
+    above), the row exchanged at each step in ``piv`` (floats)."""
+    for k in range(m):
+        p = k
+        for i in range(k + 1, m):
+            if abs(A[i, k]) > abs(A[p, k]):
+                p = i
+        piv[k] = p
+        if p != k:
+            for col in range(m):
+                A[k, col], A[p, col] = A[p, col], A[k, col]
+        for i in range(k + 1, m):
+            A[i, k] /= A[k, k]
+            w = A[i, k]
+            for col in range(k + 1, m):
+                A[i, col] -= w * A[k, col]
+
+
+@register_jitable(_nrt=False)
+def _lu_solve_into(A, m, piv, r):
+    """``r`` overwritten with the solution of ``A x = r``, ``A`` factorised by :func:`_lu_into`."""
+    for k in range(m):
+        p = int(piv[k])
+        if p != k:
+            r[k], r[p] = r[p], r[k]
+        for i in range(k + 1, m):
+            r[i] -= A[i, k] * r[k]
+    for k in range(m - 1, -1, -1):
+        acc = r[k]
+        for col in range(k + 1, m):
+            acc -= A[k, col] * r[col]
+        r[k] = acc / A[k, k]
+
+
+@register_jitable(_nrt=False)
 def table_mesh_forces_fe_into(law, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out,
-                              vec, ok, J, gaps, keep, keep_K):
+                              vec, ok, J, gaps, keep, keep_K, keep_LU):
     """:func:`table_mesh_forces` for the FE pair law: the ``nc`` contacts that :func:`kept_mesh_forces_fe_into` kept
     at the poses ``ref``, each gap moved to first order as there, their closing speeds at the new state, their
     positions, which carry and their coupling those of ``ref`` (the positions move by the travel over a pitch,
-    below 1e-6 of a pitch at PAIR_REUSE_TRAVEL), their loads solved again by Newton's method from the kept ones
-    (:func:`_fe_newton_into`; one step and its check, the law being piecewise linear). Scratch ``vec``, ``ok``,
-    ``J`` as :func:`mesh_forces_fe_into`, ``gaps`` (n, N_COLUMNS) (only its gap column is used)."""
+    below 1e-6 of a pitch at PAIR_REUSE_TRAVEL); their loads one Newton step from the kept ones with the kept
+    factorised Newton matrix (the residual of the law at the new gaps and speeds exact; the step's error second
+    order in the travel, as the potential-energy table's gaps are). Scratch ``vec``, ``ok``, ``J`` as
+    :func:`mesh_forces_fe_into` (``J`` unused), ``gaps`` (n, N_COLUMNS) (only its gap column is used)."""
     for q in range(6):
         out[q] = 0.0
     if nc == 0:
@@ -1021,8 +1064,28 @@ def table_mesh_forces_fe_into(law, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2
         q[c] = keep[0, c]
         ok[c] = keep[1, c] > 0.0
         f[c] = keep[2, c]
-    _fe_newton_into(law, q, keep_K, gaps, closing, beta, ok, nc, f, J, vec[4], vec[5], True)
+    r = vec[4]
+    _fe_residual_into(law, q, keep_K, gaps, closing, beta, ok, nc, f, r)
+    _lu_solve_into(keep_LU, nc, keep[3], r)
+    for c in range(nc):
+        f[c] = max(f[c] - r[c], 0.0)
     _fe_sum_into(table, nc, f, out)
+
+
+@register_jitable(_nrt=False)
+def _fe_residual_into(law, q, K, table, closing, beta, ok, m, f, r):
+    """``r_c = f_c - max(0, Phi_c(delta_c) (1 + beta v_c / delta_c))`` of the loads ``f`` (the law of
+    :func:`_fe_newton_into`)."""
+    for c in range(m):
+        delta = -table[c, C_GAP]
+        for d in range(m):
+            delta -= K[c, d] * f[d]
+        g = 0.0
+        if ok[c]:
+            fc, _ = pair_law_load(law, q[c], delta)
+            if fc > 0.0:
+                g = max(fc * (1.0 + beta * closing[c] / delta), 0.0)
+        r[c] = f[c] - g
 
 
 @register_jitable(_nrt=False)
