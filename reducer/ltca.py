@@ -960,9 +960,11 @@ def _fe_sum_into(table, m, f, out):
         out[5] += 1.0
 
 
-FE_KEEP_ROWS = 4
+FE_KEEP_ROWS = 8
 """Rows of the kept state of :func:`kept_mesh_forces_fe_into` per contact: mirrored position, carries (0/1), load,
-the row pivot of the kept Newton matrix's factorisation."""
+the row pivot of the kept Newton matrix's factorisation, the load's slope in the approach and in the closing speed,
+the closing speed, the contact's key (W tooth, plate tooth, side, kind); the last column of row 1 holds the count
+of the kept contacts plus one (0: none kept yet)."""
 
 
 @register_jitable
@@ -978,20 +980,73 @@ def kept_fe_scratch(n_plates, n):
 
 
 @register_jitable(_nrt=False)
+def _fe_key(table, c):
+    """A closed contact's identity across calls: W tooth, plate tooth, side and kind in one number."""
+    return float(((int(table[c, C_J]) * 4096 + int(table[c, C_K])) * 4 + int(table[c, C_SIDE]) + 1) * 8
+                 + int(table[c, C_KIND]))
+
+
+@register_jitable(_nrt=False)
 def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                              slack, acc, win, vec, ints, ok, K, J, keep, keep_K, keep_LU):
     """:func:`mesh_forces_fe_into`, keeping its closed contacts for :func:`table_mesh_forces_fe_into`: their rows at
     the top of ``table``, per contact in ``keep`` (FE_KEEP_ROWS, n) its mirrored position, whether it carries (the
-    smallest gap of its flank), its load and a row pivot, their coupling in ``keep_K`` (n, n) and the Newton
-    matrix ``I + S K`` at the solution (``S`` the loads' slopes in their approach) factorised in ``keep_LU`` (n, n).
-    Returns their number. The same forces as :func:`mesh_forces_fe_into` (the same call)."""
-    m = mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
-                            slack, acc, win, vec, ints, ok, K, J)
-    slope = vec[5]  # at the solution: _fe_newton_into's last check
+    smallest gap of its flank), its load, a row pivot, the load's slopes in the approach and the closing speed, the
+    closing speed and the contact's key; their coupling in ``keep_K`` (n, n) and the Newton matrix ``I + S K`` at
+    the solution (``S`` the loads' slopes in their approach) factorised in ``keep_LU`` (n, n). Returns their number.
+    Newton's method starts from the loads kept by the last call for the contacts found again (by key; a new contact
+    from its uncoupled load, all of them when ``keep[1, n - 1]``, the count of the last call's contacts plus one,
+    is 0): the same solution to the method's tolerance (1e-12 of the loads) as :func:`mesh_forces_fe_into`'s."""
+    for q in range(6):
+        out[q] = 0.0
+    n_prev = int(keep[1, keep.shape[1] - 1]) - 1
+    mesh_window(g, x1, y1, th1, x2, y2, window, win)
+    nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
+    m = 0
+    for c in range(nc):  # the closed contacts first in the table
+        if table[c, C_GAP] < 0.0:
+            if m != c:
+                for col in range(N_COLUMNS):
+                    tmp = table[m, col]
+                    table[m, col] = table[c, col]
+                    table[c, col] = tmp
+            m += 1
+    keep[1, keep.shape[1] - 1] = m + 1.0
+    if m == 0:
+        return 0
+    if m >= K.shape[0] or m >= vec.shape[1]:  # one column of keep holds the count
+        raise ValueError("reducer.ltca.kept_mesh_forces_fe_into: more closed contacts than its scratch holds")
+    closing, f, slope = vec[2], vec[3], vec[5]
+    for c in range(m):
+        px, py = table[c, C_PX], table[c, C_PY]
+        fx, fy = table[c, C_FX], table[c, C_FY]
+        u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
+        u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
+        closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
+        key = _fe_key(table, c)
+        f[c] = 0.0
+        for e in range(n_prev):
+            if keep[7, e] == key:
+                f[c] = keep[2, e]
+                break
+    # from the last call's loads (a new contact from 0), as the involute contact's step does
+    fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J, n_prev > 0)
+    _fe_sum_into(table, m, f, out)
     for c in range(m):
         keep[0, c] = vec[0, c]
         keep[1, c] = 1.0 if ok[c] else 0.0
-        keep[2, c] = vec[3, c]
+        keep[2, c] = f[c]
+        keep[4, c] = slope[c]
+        delta = -table[c, C_GAP]
+        for d in range(m):
+            delta -= K[c, d] * f[d]
+        # dF/dv of the law at the solution: Phi beta / delta where it carries (slope > 0), else 0
+        keep[5, c] = 0.0
+        if slope[c] != 0.0 and delta > 0.0:
+            fc, _ = pair_law_load(law, vec[0, c], delta)
+            keep[5, c] = fc * beta / delta
+        keep[6, c] = closing[c]
+        keep[7, c] = _fe_key(table, c)
         for d in range(m):
             keep_K[c, d] = K[c, d]
             keep_LU[c, d] = slope[c] * K[c, d] + (1.0 if d == c else 0.0)
@@ -1065,7 +1120,10 @@ def table_mesh_forces_fe_into(law, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2
         ok[c] = keep[1, c] > 0.0
         f[c] = keep[2, c]
     r = vec[4]
-    _fe_residual_into(law, q, keep_K, gaps, closing, beta, ok, nc, f, r)
+    # the law's residual at the kept loads, to first order in the gaps' and speeds' changes (it is 0 at the kept
+    # state: the loads solve it there to 1e-12)
+    for c in range(nc):
+        r[c] = keep[4, c] * (gaps[c, C_GAP] - table[c, C_GAP]) - keep[5, c] * (closing[c] - keep[6, c])
     _lu_solve_into(keep_LU, nc, keep[3], r)
     for c in range(nc):
         f[c] = max(f[c] - r[c], 0.0)
