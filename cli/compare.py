@@ -29,6 +29,7 @@ from pathlib import Path
 
 from cli.options import (
     add_case_options,
+    add_compliance_option,
     add_contact_option,
     add_design_option,
     add_no_cache_option,
@@ -66,6 +67,7 @@ def register(subparsers) -> None:
                    help="do not run the other lumped variant (no lumped_<other> column)")
     add_contact_option(p, "--mbsim-contact", default=None, marked=JUDGED_CONTACT,
                        what="the judged MuJoCo tooth contact (the others are shown beside it, judging nothing)")
+    add_compliance_option(p, what="the lumped tooth-pair mesh, the involute contact and the tooth-pair statics")
     p.add_argument("--no-show-other-contact", action="store_true",
                    help="do not run MuJoCo with the other tooth contact (no mbsim_<other> column)")
     p.add_argument("--mbsim-timestep", type=float, default=None, metavar="S",
@@ -119,6 +121,9 @@ def column_runs(names: list[str], args) -> list:
                              if args.mbsim_contact is not None else {})},
         show_others={"lumped": not args.no_show_other_lumped, "mbsim": not args.no_show_other_contact},
     )
+    if getattr(args, "compliance_model", None) is not None:  # every tooth-pair column: the lumped ones, involute
+        runs = [columns.with_option(r, "compliance_model", args.compliance_model, None)
+                if r.solver == "lumped" or r.option_dict().get("contact_model") == "involute" else r for r in runs]
     if args.mbsim_timestep is None:
         return runs
     return [columns.with_option(r, "timestep", float(args.mbsim_timestep), None) if r.solver == "mbsim" and r.judged
@@ -206,7 +211,10 @@ def _run(args, design, case_name, case, settle, names, runs, out_dir) -> int:
     from comparison import columns
     from comparison.statics import statics_mesh_of
 
-    mesh = statics_mesh_of(design, case, columns.judged_spec("lumped").option_dict())
+    lumped_options = columns.judged_spec("lumped").option_dict()
+    if args.compliance_model is not None:
+        lumped_options["compliance_model"] = args.compliance_model
+    mesh = statics_mesh_of(design, case, lumped_options)
     statics = solve_statics(design, case, **mesh)
     held = solve_statics(design, case, support_crank="fixed", **mesh)
     ds_list = list(results.values())

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from cli.options import (
     add_case_options,
+    add_compliance_option,
     add_design_option,
     add_json_option,
     add_out_option,
@@ -43,6 +44,7 @@ def register(subparsers) -> None:
                    help="integrator: " + "; ".join(f"{e.name} ({e.description})" for e in integrators.ENTRIES))
     p.add_argument("--stiffness-model", choices=MESH_STIFFNESS_MODELS, default=None,
                    help="mesh stiffness model (default: the design's mesh.stiffness_model)")
+    add_compliance_option(p, what="the tooth-pair mesh (--stiffness-model ltca or ltca_linear)")
     p.add_argument("--damping-model", choices=("table", "ratio"), default=None,
                    help="mesh damping: Table 2 value or Eq. 14 from the damping ratio (default: the design's)")
     p.add_argument("--support-crank", choices=("prescribed", "free"), default="prescribed",
@@ -165,7 +167,8 @@ def _run(args, design, case_name, case, overrides, out, result_name) -> int:
     ds = solve.run(design, case, case_name=case_name, progress=not args.json, method=args.method,
                    sample_rate_hz=args.sample_rate, stiffness_model=args.stiffness_model,
                    damping_model=args.damping_model, ishikawa_scaling=args.ishikawa_scaling,
-                   support_crank=args.support_crank, **overrides)
+                   support_crank=args.support_crank, **overrides,
+                   **({"compliance_model": args.compliance_model} if args.compliance_model is not None else {}))
     with out.transaction():  # the files of this result move into place together
         result_path = out.save(result_name, lambda p: save_result(ds, p))
         if not args.no_figures:

@@ -96,6 +96,16 @@ def add_contact_option(parser: argparse.ArgumentParser, flag: str = "--contact",
                         + contact_help(choices, marked or default))
 
 
+def add_compliance_option(parser: argparse.ArgumentParser, *, what: str) -> None:
+    """--compliance-model: the tooth-pair compliance (reducer.compliance.COMPLIANCE_MODELS) of ``what``."""
+    from reducer.compliance import COMPLIANCE_MODELS, DEFAULT_COMPLIANCE_MODEL
+
+    parser.add_argument("--compliance-model", choices=COMPLIANCE_MODELS, default=None,
+                        help=f"tooth-pair compliance of {what}: potential_energy (independent teeth) or fe (the "
+                        "design's committed FE pair law, docs/fe-validation.md section 4; a design without one is "
+                        f"refused); default {DEFAULT_COMPLIANCE_MODEL}")
+
+
 def add_timestep_option(parser: argparse.ArgumentParser) -> None:
     """--timestep S of the MuJoCo prototype (vp, view)."""
     parser.add_argument("--timestep", type=float, default=None, metavar="S",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from cli.options import (
     add_case_options,
+    add_compliance_option,
     add_contact_option,
     add_design_option,
     add_json_option,
@@ -41,6 +42,7 @@ def register(subparsers) -> None:
     p.add_argument("--no-prune", action="store_true", help="collision-check every tooth pair (slow reference; "
                    "mesh contact only)")
     add_contact_option(p)
+    add_compliance_option(p, what="the involute contact")
     add_slices_option(p)
     p.add_argument("--no-figures", action="store_true", help="write the result file only")
     p.set_defaults(func=run)
@@ -101,6 +103,8 @@ def _run(args, design, case_name, case, out, result_name, figures) -> int:
     from mbsim import run as vp
 
     options = {"prune": not args.no_prune, "contact_model": args.contact, "n_slices": args.slices}
+    if args.compliance_model is not None:
+        options["compliance_model"] = args.compliance_model
     if args.timestep is not None:
         options["timestep"] = args.timestep
     # what this command imports after the run, imported while it steps (mbsim.run.prefetch_modules)

@@ -59,6 +59,7 @@ from mbsim.params import (  # noqa: F401 - re-exported: the model's constants li
     contact_solref,
     default_contact,
 )
+from reducer.compliance import check_compliance_model
 from reducer.errors import DesignError
 from reducer.gears import GearGeometry, InternalPair
 from reducer.kinematics import crank_phase, plate_tooth_turn
@@ -84,11 +85,15 @@ class BuildOptions:
     drawing: bool = True  # False: the physics-only model, without the geoms that only draw (visual gears, shafts,
     # housing, plate bars; their cost: benchmarks/mbsim_speed.py --model both); the runs use it
     tooth_beam_points: int = 400  # involute contact: points of the tooth-compliance tables (reducer.compliance)
+    compliance_model: str | None = None  # involute contact: the tooth-pair compliance (reducer.compliance
+    # .COMPLIANCE_MODELS; None: DEFAULT_COMPLIANCE_MODEL; "fe": the design's committed FE pair law)
     support_damping: bool = True  # False: the support bushings without their damping (tests of a contact under a
     # continuous-time integrator, which integrates that cross-tree damping explicitly: mbsim.stability)
 
     def __post_init__(self):
         cls = contacts.get(self.contact_model)  # DesignError naming the allowed models
+        if self.compliance_model is not None:
+            check_compliance_model(self.compliance_model)
         if self.integrator not in INTEGRATORS:
             raise DesignError(f"integrator = {self.integrator!r} is not allowed; one of {', '.join(INTEGRATORS)}")
         if self.timestep_s is None:

@@ -172,7 +172,8 @@ def prototype_for_run(design, case, *, timestep: float | None = None,
                       contact: ContactParams | None = None, prune: bool = True, n_slices: int | None = None,
                       integrator: str | None = None, check: bool = True, contact_model: str = contacts.DEFAULT,
                       flank_points: int | None = None, drawing: bool = False,
-                      tooth_beam_points: int = 400, support_damping: bool = True) -> Prototype:
+                      tooth_beam_points: int = 400, support_damping: bool = True,
+                      compliance_model: str | None = None) -> Prototype:
     """The prototype :func:`run` steps (and ``threering view`` shows): arguments as :func:`run`'s; ``drawing``
     False is the physics-only model (no geom that only draws), True the drawing model for a viewer."""
     cls = contacts.get(contact_model)
@@ -187,7 +188,8 @@ def prototype_for_run(design, case, *, timestep: float | None = None,
     options = BuildOptions(timestep_s=timestep, contact=contact, n_slices=n_slices,
                            integrator=integrator or builder.DEFAULT_INTEGRATOR,
                            contact_model=contact_model, flank_points=flank_points, drawing=drawing,
-                           tooth_beam_points=tooth_beam_points, support_damping=support_damping)
+                           tooth_beam_points=tooth_beam_points, support_damping=support_damping,
+                           compliance_model=compliance_model)
     return Prototype(design, case, options=options, prune=prune)
 
 
@@ -209,6 +211,7 @@ def run(
     tooth_beam_points: int = 400,
     support_damping: bool = True,
     prefetch: tuple[str, ...] = (),
+    compliance_model: str | None = None,
 ) -> xr.Dataset:
     """Run the virtual prototype over ``case`` and return the result dataset (schema of reducer.results).
 
@@ -223,13 +226,16 @@ def run(
     the tooth pieces' refinement (None: the defaults of :mod:`mbsim.teeth`; refinement studies only, with a contact
     calibrated for those pieces). ``tooth_beam_points``: the involute contact's tooth-compliance tables (refinement
     studies). ``support_damping=False``: the support bushings without damping (tests under a continuous-time integrator,
-    with ``check=False``). ``prefetch``: modules the caller needs after the run (its figures, its summary), imported
+    with ``check=False``). ``compliance_model``: the involute contact's tooth-pair compliance
+    (:data:`reducer.compliance.COMPLIANCE_MODELS`; None: :data:`reducer.compliance.DEFAULT_COMPLIANCE_MODEL`; "fe":
+    the design's committed FE pair law, refused in one line for a design without one). ``prefetch``: modules the
+    caller needs after the run (its figures, its summary), imported
     with the result's own in a thread while the compiled loop steps (:func:`prefetch_modules`).
     """
     proto = prototype_for_run(design, case, timestep=timestep, contact=contact, prune=prune, n_slices=n_slices,
                               integrator=integrator, check=check, contact_model=contact_model,
                               flank_points=flank_points, tooth_beam_points=tooth_beam_points,
-                              support_damping=support_damping)
+                              support_damping=support_damping, compliance_model=compliance_model)
     contact = proto.options.contact
     timestep = proto.options.timestep_s
     every = max(1, int(round(record_interval / timestep)))
@@ -288,6 +294,7 @@ def run(
             "contact_impedance": contact.impedance} if contact is not None else {}),
         "pruned": int(prune),
         "contact_model": contact_model,
+        **({"compliance_model": compliance_model} if compliance_model is not None else {}),
         "n_geom": proto.model.ngeom,
         "mbsim_steady_start_s": steady_start(case),
         "mbsim_z2": design.plate_gear.teeth,

@@ -36,7 +36,10 @@ class InvoluteContact(ToothContact):
         return float(ltca.mesh_cycle(ltca.design_model(design), [torque], n_positions=32).k_tangent.max())
 
     def __init__(self, model, design, case, options, plan: ContactPlan):
-        self.kernel = InvoluteKernel(model, design, case, beam_points=options.tooth_beam_points)
+        from reducer.fe_law_tables import pair_law_of
+
+        self.kernel = InvoluteKernel(model, design, case, beam_points=options.tooth_beam_points,
+                                     fe_law=pair_law_of(design, options.compliance_model))
         self.use_compiled = True  # False: the same steps from Python (tests compare the two)
 
     def begin(self, model, data) -> None:

@@ -224,3 +224,29 @@ def test_tooth_pair_statics_is_near_the_spring_statics(design, case, tooth_pair_
         assert a[label] == pytest.approx(b[label], rel=0.03), label
     amp = [np.abs(np.fft.rfft(s.mesh_force[:, 0]))[1] for s in (tooth_pair_statics, spring)]
     assert amp[0] == pytest.approx(amp[1], rel=0.03)
+
+
+def test_tooth_pair_statics_with_the_fe_law_balances_the_output(design, case):
+    """``compliance_model = "fe"``: the tooth-pair statics with the committed FE pair law
+    (reducer.ltca.static_mesh_forces_fe): at each crank angle the meshes' torque on W is the load torque (1e-9) and
+    their force balances the output bearing; the normal-force sum per plate lies above T / (N r_b1) by the tip-edge
+    contacts' obliquity (<0.5%); the FE law is more compliant than the potential-energy model (section 3 of
+    docs/fe-validation.md), so W turns further under the load (measured: 1.20x on the shipped design)."""
+    from comparison.statics import _tooth_pair_mesh, statics_mesh_of
+    from reducer.fe_law_tables import packaged_fe_pair_law
+
+    angles = np.linspace(0.0, 2 * math.pi, 4, endpoint=False)
+    mesh = statics_mesh_of(design, case, {"stiffness_model": "ltca", "compliance_model": "fe"})
+    assert mesh["compliance_model"] == "fe"
+    st = solve_statics(design, case, crank_angles=angles, **mesh)
+    assert st.options["compliance_model"] == "fe"
+    gen = _tooth_pair_mesh(design, packaged_fe_pair_law(design))
+    for j, theta in enumerate(st.crank_angle):
+        forces, per_plate = gen(float(theta), st.displacement[j])
+        assert -per_plate[:, 2].sum() == pytest.approx(case.load_torque_N_m, rel=1e-9)
+        np.testing.assert_allclose(per_plate[:, 4], st.mesh_force[j], rtol=1e-12)
+    residual = st.mesh_force_vector.sum(axis=1) + st.bearing_force["output"]
+    assert np.abs(residual).max() < 1e-6 * st.mesh_force.max()
+    assert st.closed_form_mean_mesh_force <= st.mesh_force.mean() <= 1.005 * st.closed_form_mean_mesh_force
+    pe = solve_statics(design, case, crank_angles=angles, **statics_mesh_of(design, case, {"stiffness_model": "ltca"}))
+    assert np.all(np.abs(st.displacement[:, 2]) > np.abs(pe.displacement[:, 2]))
