@@ -98,7 +98,7 @@ def add_contact_option(parser: argparse.ArgumentParser, flag: str = "--contact",
 
 def add_compliance_option(parser: argparse.ArgumentParser, *, what: str) -> None:
     """--compliance-model: the tooth-pair compliance (reducer.compliance.COMPLIANCE_MODELS) of ``what``."""
-    from reducer.compliance import COMPLIANCE_MODELS, DEFAULT_COMPLIANCE_MODEL
+    from reducer.compliance_models import COMPLIANCE_MODELS, DEFAULT_COMPLIANCE_MODEL
 
     parser.add_argument("--compliance-model", choices=COMPLIANCE_MODELS, default=None,
                         help=f"tooth-pair compliance of {what}: potential_energy (independent teeth) or fe (the "

@@ -256,20 +256,12 @@ def iso6336_single_stiffness(design) -> dict:
 # The FE-informed pair law (compliance_model = "fe"): tables computed by the caller (fe.pairlaw), handed as data
 # ---------------------------------------------------------------------------------------------------------------
 
-COMPLIANCE_MODELS = ("potential_energy", "fe")
-"""The tooth-pair compliance models: ``"potential_energy"`` (independent teeth: :func:`pair_compliance`) and
-``"fe"`` (:class:`FEPairLaw`: FE single-pair laws and the FE coupling between pairs)."""
-DEFAULT_COMPLIANCE_MODEL = "potential_energy"
-"""The compliance model of the lumped tooth-pair mesh, the involute contact and the tooth-pair statics when none is
-chosen (``compliance_model=None``, the command line's ``--compliance-model``); docs/fe-validation.md section 4."""
-
-
-def check_compliance_model(name: str | None) -> str:
-    """``name`` (None: :data:`DEFAULT_COMPLIANCE_MODEL`), checked to be one of :data:`COMPLIANCE_MODELS`."""
-    name = DEFAULT_COMPLIANCE_MODEL if name is None else name
-    if name not in COMPLIANCE_MODELS:
-        raise DesignError(f"compliance_model: {name!r} is not allowed; must be one of {COMPLIANCE_MODELS}")
-    return name
+# the names (numba-free, for the command line's parsers): reducer.compliance_models
+from reducer.compliance_models import (  # noqa: E402, F401 (re-exported)
+    COMPLIANCE_MODELS,
+    DEFAULT_COMPLIANCE_MODEL,
+    check_compliance_model,
+)
 
 
 class FEPairLaw(NamedTuple):
