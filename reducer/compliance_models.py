@@ -7,7 +7,8 @@ from reducer.errors import DesignError
 
 COMPLIANCE_MODELS = ("potential_energy", "fe")
 """The tooth-pair compliance models: ``"potential_energy"`` (independent teeth:
-:func:`reducer.compliance.pair_compliance`) and ``"fe"`` (:class:`reducer.compliance.FEPairLaw`: FE single-pair laws and the FE coupling between pairs)."""
+:func:`reducer.compliance.pair_compliance`) and ``"fe"`` (:class:`reducer.compliance.FEPairLaw`: FE single-pair laws
+and the FE coupling between pairs)."""
 DEFAULT_COMPLIANCE_MODEL = "potential_energy"
 """The compliance model of the lumped tooth-pair mesh, the involute contact and the tooth-pair statics when none is
 chosen (``compliance_model=None``, the command line's ``--compliance-model``); docs/fe-validation.md section 4."""
