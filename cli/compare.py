@@ -212,7 +212,7 @@ def _run(args, design, case_name, case, settle, names, runs, out_dir) -> int:
     from comparison.statics import statics_mesh_of
 
     lumped_options = columns.judged_spec("lumped").option_dict()
-    if args.compliance_model is not None:
+    if getattr(args, "compliance_model", None) is not None:
         lumped_options["compliance_model"] = args.compliance_model
     mesh = statics_mesh_of(design, case, lumped_options)
     statics = solve_statics(design, case, **mesh)
