@@ -555,9 +555,15 @@ def _fe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y
                                      out, fs[0], fs[2], fs[4], fs[6], fs[7][i], fs[8][i], fs[9][i])
 
 
-@overload(pair_table_forces)
+def _no_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
+    return None
+
+
+@overload(pair_table_forces, jit_options={"_nrt": False})
 def _pair_table_forces_compiled(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
                                 beta, out):
+    if isinstance(pc, nb_types.NoneType):  # params of another mesh model: no call at all
+        return _no_table_forces
     return _fe_table_forces if _is_fe_law(pc) else _pe_table_forces
 
 
