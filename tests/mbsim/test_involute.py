@@ -222,3 +222,28 @@ def test_fe_law_compiled_steps_equal_python_steps(design):
     np.testing.assert_array_equal(results[1][0], results[0][0])
     np.testing.assert_array_equal(results[1][1], results[0][1])
     assert results[0][1][:, 4].min() >= 2  # loaded: several pairs on every plate
+
+
+def test_the_compliance_model_option_selects_the_fe_law(design):
+    """``BuildOptions(compliance_model="fe")`` (``threering vp --compliance-model fe``) gives the involute contact the
+    design's committed FE pair law, and it steps as the kernel built with that law does (the option is the same
+    thing as the kernel's ``fe_law``); None and "potential_energy" give the potential-energy compliance; an unknown
+    name is refused naming the allowed ones."""
+    from reducer.compliance import FEPairLaw, PairCompliance
+    from reducer.errors import DesignError
+
+    case = short_case(design)
+    fe = Prototype(design, case, options=BuildOptions(contact_model="involute", compliance_model="fe"))
+    assert isinstance(fe.contact.kernel.fe_law, FEPairLaw)
+    assert isinstance(fe.contact.kernel.compliance, FEPairLaw)
+    for name in (None, "potential_energy"):
+        pe = Prototype(design, case, options=BuildOptions(contact_model="involute", compliance_model=name))
+        assert pe.contact.kernel.fe_law is None and isinstance(pe.contact.kernel.compliance, PairCompliance)
+    ref = Prototype(design, case, options=BuildOptions(contact_model="involute"))
+    _with_fe_law(ref, design, case)
+    for proto in (fe, ref):
+        proto.begin()
+        proto.advance(200)
+    np.testing.assert_array_equal(fe.data.qpos, ref.data.qpos)
+    with pytest.raises(DesignError, match="compliance_model: 'beams' is not allowed"):
+        BuildOptions(contact_model="involute", compliance_model="beams")
