@@ -256,9 +256,12 @@ def iso6336_single_stiffness(design) -> dict:
 # The FE-informed pair law (compliance_model = "fe"): tables computed by the caller (fe.pairlaw), handed as data
 # ---------------------------------------------------------------------------------------------------------------
 
-COMPLIANCE_MODELS = ("potential_energy", "fe")
-"""The tooth-pair compliance models: ``"potential_energy"`` (independent teeth: :func:`pair_compliance`, the
-default) and ``"fe"`` (:class:`FEPairLaw`: FE single-pair laws and the FE coupling between pairs)."""
+# the names (numba-free, for the command line's parsers): reducer.compliance_models
+from reducer.compliance_models import (  # noqa: E402, F401 (re-exported)
+    COMPLIANCE_MODELS,
+    DEFAULT_COMPLIANCE_MODEL,
+    check_compliance_model,
+)
 
 
 class FEPairLaw(NamedTuple):
