@@ -40,6 +40,7 @@ from lumped.compiled import jacobian_compiled, postprocess_compiled, rhs_compile
 from lumped.integrators import registry
 from lumped.integrators.base import Integrator
 from reducer import kinematics as kin
+from reducer.compliance import FEPairLaw, check_compliance_model
 from reducer.errors import DesignError
 from reducer.results import make_result
 
@@ -173,6 +174,15 @@ def integrate(
 # ---------------------------------------------------------------------------------------------------------------
 
 
+def compliance_model_of(p: model.ModelParams, requested: str | None) -> str | None:
+    """The tooth-pair compliance model of a run with params ``p`` (``requested``: the one they were built with, None
+    when the params came ready): for ``ltca`` the law's type says it, for ``ltca_linear`` (its tables made with the
+    law) only ``requested``; None when the mesh has no tooth pairs (the Table-2 models) or it is not known."""
+    if p.stiff_model == model.STIFFNESS_LTCA:
+        return "fe" if isinstance(p.pair_compliance, FEPairLaw) else "potential_energy"
+    return requested if p.stiff_model == model.STIFFNESS_LTCA_LINEAR else None
+
+
 def run(
     design,
     case,
@@ -202,12 +212,15 @@ def run(
     if not (isinstance(sample_rate_hz, (int, float)) and math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
         raise DesignError(f"sample_rate_hz: {sample_rate_hz!r} is not allowed; must be a number > 0")
     wall0 = _time.perf_counter()
+    requested = None  # the tooth-pair compliance model asked for, for the result's attributes
     if params is None:
         params = model.build_params(design, case, stiffness_model=stiffness_model, damping_model=damping_model,
                                     support_crank=support_crank, **param_overrides)
+        requested = check_compliance_model(param_overrides.get("compliance_model"))
     elif param_overrides:
         params = model.with_overrides(params, **param_overrides)
     p = params
+    compliance = compliance_model_of(p, requested)
     if substeps is None:
         max_step = DEFAULT_MAX_STEP_S / (2 if p.stiff_model == model.STIFFNESS_ISHIKAWA else 1)
         substeps = max(1, math.ceil(1.0 / (sample_rate_hz * max_step) - 1e-9))
@@ -261,6 +274,7 @@ def run(
     attrs = {
         "lumped_method": method,
         "lumped_stiffness_model": {v_: k_ for k_, v_ in model.STIFFNESS_MODELS.items()}[p.stiff_model],
+        **({"lumped_compliance_model": compliance} if compliance is not None else {}),
         "lumped_mesh_damping_N_s_per_m": p.c_mesh,
         "lumped_support_crank": model.support_crank_name(p),
         "lumped_eccentricity_m": p.a_w,

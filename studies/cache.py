@@ -47,8 +47,17 @@ def _mjcf_root() -> Path:
     return data_dir("mbsim.mjcf")
 
 
+def _fe_tables_root() -> Path:
+    """The FE pair-law tables' folder: ``models/fe_tables/`` of a checkout, ``reducer/fe_tables/`` of a wheel."""
+    from reducer.fe_law_tables import PACKAGE
+    from reducer.resources import data_dir
+
+    return data_dir(PACKAGE)
+
+
 def code_hash(solver: str, design=None) -> str:
-    """sha256 over the source of ``reducer/`` and of the solver's package: the code version of a result.
+    """sha256 over the source of ``reducer/`` and of the solver's package, and the FE pair-law tables that
+    ``reducer`` ships (``models/fe_tables/``): the code version of a result.
 
     The suite version alone does not change between commits; the sources do. For ``mbsim`` with a
     ``design``, also the files of its generated model (``models/mjcf/<design>/`` of a checkout, ``mbsim/mjcf/``
@@ -65,6 +74,11 @@ def code_hash(solver: str, design=None) -> str:
 
     files = [(p.relative_to(ROOT).as_posix(), p)
              for package in ("reducer", solver) for p in sorted((ROOT / package).rglob("*.py"))]
+    # reducer's data the solvers read: the committed FE pair-law tables (compliance_model "fe"); a rewritten table
+    # is a new code version, as a changed source is
+    tables = _fe_tables_root()
+    if tables.is_dir():
+        files += [("fe_tables/" + p.relative_to(tables).as_posix(), p) for p in _regular_files(tables)]
     if solver == "mbsim" and design is not None:
         mjcf = _mjcf_root()
         model_dir = safe_join(mjcf, design.name, field="name")

@@ -7,6 +7,7 @@ tables is refused in one line."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -155,3 +156,26 @@ def test_a_design_without_committed_tables_is_refused_in_one_line():
     model.build_params(edited, case, stiffness_model="ltca", compliance_model="potential_energy")  # the other choice
     with pytest.raises(DesignError, match="compliance_model: 'beams' is not allowed"):
         model.build_params(design, case, stiffness_model="ltca", compliance_model="beams")
+
+
+def test_the_result_names_its_compliance_model():
+    """A lumped result says which tooth-pair compliance it ran with (``lumped_compliance_model``): for ``ltca`` the
+    law's type (whether the params came ready or not), for ``ltca_linear`` the one asked for, none without tooth pairs
+    (Table-2); one short run of each kind through solve.run with the default (the FE law's run is not compiled here:
+    its attributes come from the same function)."""
+    from lumped import solve
+    from reducer.compliance import DEFAULT_COMPLIANCE_MODEL
+
+    design = load_design()
+    case = design.case("vp360")
+    for cm in ("fe", "potential_energy"):
+        p = model.build_params(design, case, stiffness_model="ltca", compliance_model=cm)
+        assert solve.compliance_model_of(p, None) == solve.compliance_model_of(p, cm) == cm
+        lin = model.build_params(design, case, stiffness_model="ltca_linear", compliance_model=cm)
+        assert solve.compliance_model_of(lin, cm) == cm and solve.compliance_model_of(lin, None) is None
+    harmonic = model.build_params(design, case, stiffness_model="harmonic")
+    assert solve.compliance_model_of(harmonic, DEFAULT_COMPLIANCE_MODEL) is None
+    short = dataclasses.replace(case, duration_s=0.002, ramp_time_s=0.001)
+    run = functools.partial(solve.run, design, short, case_name="vp360", support_crank="prescribed")
+    assert run(stiffness_model="ltca").attrs["lumped_compliance_model"] == DEFAULT_COMPLIANCE_MODEL
+    assert "lumped_compliance_model" not in run(stiffness_model="harmonic").attrs

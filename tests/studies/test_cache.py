@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
+
 from studies.cache import cache_key
 
 
@@ -44,3 +46,25 @@ def test_the_mujoco_code_version_covers_the_packaged_model_files(design, tmp_pat
     assert run_cache.code_hash("mbsim", design) == first
     (b / design.name / "calibration_planar.json").write_text('{"k": 22}\n')  # another size: the memo sees it
     assert run_cache.code_hash("mbsim", design) != first
+
+
+@pytest.mark.parametrize("solver", ["lumped", "mbsim"])
+def test_the_code_version_covers_the_fe_pair_law_tables(design, solver, tmp_path, monkeypatch):
+    """Both solvers read reducer's committed FE pair-law tables (compliance_model "fe"): a rewritten table changes
+    their code version (a cached result made with the old table is not reused); the same tables at another path
+    give the same digest."""
+    from studies import cache as run_cache
+
+    def copy_to(root):
+        root.mkdir(parents=True)
+        (root / "index.json").write_text('{"tables": {}}\n')
+        (root / "pairlaw-0123.npz").write_bytes(b"table one")
+        return root
+
+    monkeypatch.setattr(run_cache, "_fe_tables_root", lambda: copy_to(tmp_path / "a"))
+    first = run_cache.code_hash(solver, design)
+    b = copy_to(tmp_path / "b")
+    monkeypatch.setattr(run_cache, "_fe_tables_root", lambda: b)
+    assert run_cache.code_hash(solver, design) == first
+    (b / "pairlaw-0123.npz").write_bytes(b"table two, longer")
+    assert run_cache.code_hash(solver, design) != first
