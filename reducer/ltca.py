@@ -909,6 +909,30 @@ def fe_scratch(n):
 
 
 @register_jitable(_nrt=False)
+def closed_contacts_first(table, nc):
+    """Moves the closed contacts (gap < 0) among the first ``nc`` rows of ``table`` to its top, in their order, and
+    returns their number (the FE pair law's solves, here and in the involute contact, work on those rows)."""
+    m = 0
+    for c in range(nc):
+        if table[c, C_GAP] < 0.0:
+            if m != c:
+                for col in range(N_COLUMNS):
+                    tmp = table[m, col]
+                    table[m, col] = table[c, col]
+                    table[c, col] = tmp
+            m += 1
+    return m
+
+
+@register_jitable(_nrt=False)
+def fe_contact_key(table, c):
+    """A closed contact's identity across calls (W tooth, plate tooth, side and kind in one integer): the FE law's
+    Newton starts from the load that the contact of the same key carried at the last call."""
+    return ((int(table[c, C_J]) * 4096 + int(table[c, C_K])) * 4 + int(table[c, C_SIDE]) + 1) * 8 \
+        + int(table[c, C_KIND])
+
+
+@register_jitable(_nrt=False)
 def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                         slack, acc, win, vec, ints, ok, K, J):
     """:func:`mesh_forces_fe` with every array owned by the caller (no allocation; :func:`fe_scratch` makes them
@@ -920,15 +944,7 @@ def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
         out[q] = 0.0
     mesh_window(g, x1, y1, th1, x2, y2, window, win)
     nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
-    m = 0
-    for c in range(nc):  # the closed contacts first in the table
-        if table[c, C_GAP] < 0.0:
-            if m != c:
-                for col in range(N_COLUMNS):
-                    tmp = table[m, col]
-                    table[m, col] = table[c, col]
-                    table[c, col] = tmp
-            m += 1
+    m = closed_contacts_first(table, nc)
     if m == 0:
         return 0
     if m > K.shape[0] or m > vec.shape[1]:
@@ -980,13 +996,6 @@ def kept_fe_scratch(n_plates, n):
 
 
 @register_jitable(_nrt=False)
-def _fe_key(table, c):
-    """A closed contact's identity across calls: W tooth, plate tooth, side and kind in one number."""
-    return float(((int(table[c, C_J]) * 4096 + int(table[c, C_K])) * 4 + int(table[c, C_SIDE]) + 1) * 8
-                 + int(table[c, C_KIND]))
-
-
-@register_jitable(_nrt=False)
 def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                              slack, acc, win, vec, ints, ok, K, J, keep, keep_K, keep_LU):
     """:func:`mesh_forces_fe_into`, keeping its closed contacts for :func:`table_mesh_forces_fe_into`: their rows at
@@ -1002,15 +1011,7 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
     n_prev = int(keep[1, keep.shape[1] - 1]) - 1
     mesh_window(g, x1, y1, th1, x2, y2, window, win)
     nc = mesh_contacts(g, x1, y1, th1, x2, y2, th2, win, 0.0, table, slack, acc)
-    m = 0
-    for c in range(nc):  # the closed contacts first in the table
-        if table[c, C_GAP] < 0.0:
-            if m != c:
-                for col in range(N_COLUMNS):
-                    tmp = table[m, col]
-                    table[m, col] = table[c, col]
-                    table[c, col] = tmp
-            m += 1
+    m = closed_contacts_first(table, nc)
     keep[1, keep.shape[1] - 1] = m + 1.0
     if m == 0:
         return 0
@@ -1023,7 +1024,7 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
         u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
         closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
-        key = _fe_key(table, c)
+        key = float(fe_contact_key(table, c))
         f[c] = 0.0
         for e in range(n_prev):
             if keep[7, e] == key:
@@ -1046,7 +1047,7 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
             fc, _ = pair_law_load(law, vec[0, c], delta)
             keep[5, c] = fc * beta / delta
         keep[6, c] = closing[c]
-        keep[7, c] = _fe_key(table, c)
+        keep[7, c] = float(fe_contact_key(table, c))
         for d in range(m):
             keep_K[c, d] = K[c, d]
             keep_LU[c, d] = slope[c] * K[c, d] + (1.0 if d == c else 0.0)

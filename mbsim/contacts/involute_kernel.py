@@ -38,18 +38,22 @@ from reducer.compliance import FEPairLaw, pair_compliance
 from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
-from reducer.ltca import FE_MAX_CLOSED, contact_load, fe_loads_into, fe_scratch, mesh_window
+from reducer.ltca import (
+    FE_MAX_CLOSED,
+    closed_contacts_first,
+    contact_load,
+    fe_contact_key,
+    fe_loads_into,
+    fe_scratch,
+    mesh_window,
+)
 from reducer.mesh import damping_per_stiffness
 from reducer.tooth_contact import (
     C_FX,
     C_FY,
     C_GAP,
-    C_J,
-    C_K,
-    C_KIND,
     C_PX,
     C_PY,
-    C_SIDE,
     N_COLUMNS,
     mesh_contacts,
 )
@@ -181,15 +185,7 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
             acc[i] += SLACK_SAFETY * (math.sqrt((vpx - vox) ** 2 + (vpy - voy) ** 2) + abs(wp - wo) * reach) * dt
             a_i = acc[i]
         nc = mesh_contacts(g, ox, oy, th1, gx, gy, th2, win, 0.0, table, slack[i], a_i)
-        m = 0
-        for c in range(nc):  # the closed contacts to the top of the table
-            if table[c, C_GAP] < 0.0:
-                if m != c:
-                    for col in range(N_COLUMNS):
-                        tmp = table[m, col]
-                        table[m, col] = table[c, col]
-                        table[c, col] = tmp
-                m += 1
+        m = closed_contacts_first(table, nc)
         if m == 0:
             prev_i[i, 0] = 0
             continue
@@ -207,8 +203,7 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
             closing[c] = -((uox - upx) * fx + (uoy - upy) * fy)
         n_prev = prev_i[i, 0]
         for c in range(m):
-            key = ((int(table[c, C_J]) * 4096 + int(table[c, C_K])) * 4 + int(table[c, C_SIDE]) + 1) * 8 + int(
-                table[c, C_KIND])
+            key = fe_contact_key(table, c)
             ints[0, c] = key
             loads[c] = 0.0
             for e in range(n_prev):
