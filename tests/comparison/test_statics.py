@@ -192,6 +192,19 @@ def tooth_pair_statics(design, case):
     return solve_statics(design, case, crank_angles=angles, **mesh)
 
 
+def _assert_the_tooth_pairs_balance(st, gen, case):
+    """At every crank angle of statics ``st`` the tooth pairs of ``gen`` (comparison.statics._tooth_pair_mesh) at its
+    solved pose carry the load torque on W (1e-9) and its mesh forces (1e-12); the meshes balance the output bearing
+    (1e-6 of the mesh force); the mean normal-force sum lies above T / (N r_b1) by the tip-edge obliquity (< 0.5%)."""
+    for j, theta in enumerate(st.crank_angle):
+        forces, per_plate = gen(float(theta), st.displacement[j])
+        assert -per_plate[:, 2].sum() == pytest.approx(case.load_torque_N_m, rel=1e-9)
+        np.testing.assert_allclose(per_plate[:, 4], st.mesh_force[j], rtol=1e-12)
+    residual = st.mesh_force_vector.sum(axis=1) + st.bearing_force["output"]
+    assert np.abs(residual).max() < 1e-6 * st.mesh_force.max()
+    assert st.closed_form_mean_mesh_force <= st.mesh_force.mean() <= 1.005 * st.closed_form_mean_mesh_force
+
+
 def test_tooth_pair_statics_balances_the_output(design, case, tooth_pair_statics):
     """``mesh_model = "tooth_pairs"`` (the judged lumped mesh's statics): at every crank angle the meshes' torque on
     W is the load torque (Newton converged to 1e-13 m: 1e-9 relative) and their force balances the output
@@ -200,15 +213,7 @@ def test_tooth_pair_statics_balances_the_output(design, case, tooth_pair_statics
 
     st = tooth_pair_statics
     assert st.options["mesh_model"] == "tooth_pairs"
-    gen = _tooth_pair_mesh(design)
-    for j, theta in enumerate(st.crank_angle):
-        forces, per_plate = gen(float(theta), st.displacement[j])
-        assert -per_plate[:, 2].sum() == pytest.approx(case.load_torque_N_m, rel=1e-9)
-        np.testing.assert_allclose(per_plate[:, 4], st.mesh_force[j], rtol=1e-12)
-    residual = st.mesh_force_vector.sum(axis=1) + st.bearing_force["output"]
-    assert np.abs(residual).max() < 1e-6 * st.mesh_force.max()
-    mean = st.mesh_force.mean()
-    assert st.closed_form_mean_mesh_force <= mean <= 1.005 * st.closed_form_mean_mesh_force
+    _assert_the_tooth_pairs_balance(st, _tooth_pair_mesh(design), case)
 
 
 def test_tooth_pair_statics_is_near_the_spring_statics(design, case, tooth_pair_statics):
@@ -240,13 +245,6 @@ def test_tooth_pair_statics_with_the_fe_law_balances_the_output(design, case):
     assert mesh["compliance_model"] == "fe"
     st = solve_statics(design, case, crank_angles=angles, **mesh)
     assert st.options["compliance_model"] == "fe"
-    gen = _tooth_pair_mesh(design, packaged_fe_pair_law(design))
-    for j, theta in enumerate(st.crank_angle):
-        forces, per_plate = gen(float(theta), st.displacement[j])
-        assert -per_plate[:, 2].sum() == pytest.approx(case.load_torque_N_m, rel=1e-9)
-        np.testing.assert_allclose(per_plate[:, 4], st.mesh_force[j], rtol=1e-12)
-    residual = st.mesh_force_vector.sum(axis=1) + st.bearing_force["output"]
-    assert np.abs(residual).max() < 1e-6 * st.mesh_force.max()
-    assert st.closed_form_mean_mesh_force <= st.mesh_force.mean() <= 1.005 * st.closed_form_mean_mesh_force
+    _assert_the_tooth_pairs_balance(st, _tooth_pair_mesh(design, packaged_fe_pair_law(design)), case)
     pe = solve_statics(design, case, crank_angles=angles, **statics_mesh_of(design, case, {"stiffness_model": "ltca"}))
     assert np.all(np.abs(st.displacement[:, 2]) > np.abs(pe.displacement[:, 2]))
