@@ -13,7 +13,13 @@ cache folder (:func:`reducer.resources.user_cache_dir`, ``numba/``; never beside
 installed package's read-only copy), each with a source stamp that adds :func:`compiled_sources_digest`, a sha256
 over every source file of those packages that uses numba. Any change to one of them makes numba find the index stale
 and compile afresh (once). The cache path of a file carries a digest of its folder (numba's
-``get_suitable_cache_subpath``), so two checkouts do not share entries. Files outside the suite keep numba's own
+``get_suitable_cache_subpath``), so two checkouts do not share entries, under a folder named by the sources' digest
+(``src-<16 hex digits>``), so that sources of another version never read an index written by this one: numba
+unpickles an index's signatures before it compares its stamp, and a signature naming a type of a module that the
+other version lacks (a checkout of an earlier commit over a later one's caches) raised ModuleNotFoundError from every
+cached function instead of compiling afresh. :func:`install` keeps the :data:`KEEP_VERSIONS` most recently used of
+those folders in the suite's user cache folder and deletes the older ones (only ``src-*`` folders there: the
+suite's own). Files outside the suite keep numba's own
 locators. Every module that caches compiled functions calls :func:`install` before its first ``cache=True``
 decorator (the locator is chosen at decoration).
 """
@@ -22,6 +28,8 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
+import shutil
 from pathlib import Path
 
 from numba.core import caching
@@ -60,6 +68,17 @@ def compiled_sources_digest() -> str:
     return sources_digest(ROOT)
 
 
+KEEP_VERSIONS = 8
+"""Source versions whose caches the suite's user cache folder keeps at least (:func:`prune_versions`)."""
+KEEP_RECENT_S = 24 * 3600.0
+"""A version's folder used within this many seconds is kept whatever the count (another process may be using it)."""
+
+
+def version_folder() -> str:
+    """The folder of this version's caches (``src-`` and 16 hex digits of :func:`compiled_sources_digest`)."""
+    return "src-" + compiled_sources_digest()[:16]
+
+
 class _SuiteStamp:
     """The source stamp of numba's locator plus the digest of the suite's compiled sources."""
 
@@ -79,7 +98,13 @@ _USER_LOCATOR = getattr(caching, "UserProvidedCacheLocator", None) or caching._U
 
 
 class SuiteUserProvidedCacheLocator(_SuiteStamp, _USER_LOCATOR):
-    """numba's ``NUMBA_CACHE_DIR`` locator with the suite's stamp."""
+    """numba's ``NUMBA_CACHE_DIR`` locator with the suite's stamp, in this version's folder there
+    (``threering-`` and :func:`version_folder`)."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        self._cache_path = os.path.join(os.path.dirname(self._cache_path), "threering-" + version_folder(),
+                                        os.path.basename(self._cache_path))
 
 
 class SuiteUserCacheLocator(_SuiteStamp, _USER_LOCATOR):
@@ -89,7 +114,7 @@ class SuiteUserCacheLocator(_SuiteStamp, _USER_LOCATOR):
     def __init__(self, py_func, py_file):
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
-        self._cache_path = str(user_cache_dir("numba") / self.get_suitable_cache_subpath(py_file))
+        self._cache_path = str(user_cache_dir("numba") / version_folder() / self.get_suitable_cache_subpath(py_file))
 
     @classmethod
     def from_function(cls, py_func, py_file):
@@ -103,8 +128,36 @@ class SuiteUserCacheLocator(_SuiteStamp, _USER_LOCATOR):
         return self
 
 
+def prune_versions(folder: Path, keep: int = KEEP_VERSIONS, *, recent_s: float = KEEP_RECENT_S,
+                   now: float | None = None) -> list[Path]:
+    """Delete the ``src-*`` folders of ``folder`` beyond this version's and the ``keep`` - 1 others used last (by
+    modification time) that were not used within ``recent_s`` seconds of ``now`` (default: the time now); returns
+    those deleted."""
+    import time
+
+    try:
+        versions = [(d, d.stat().st_mtime) for d in folder.iterdir() if d.is_dir() and d.name.startswith("src-")]
+    except OSError:
+        return []
+    now = time.time() if now is None else now
+    current = version_folder()
+    others = sorted(((d, t) for d, t in versions if d.name != current), key=lambda dt: dt[1], reverse=True)
+    gone = [d for d, t in others[max(keep - 1, 0):] if now - t > recent_s]
+    for d in gone:
+        shutil.rmtree(d, ignore_errors=True)
+    return gone
+
+
 def install() -> None:
-    """Put the suite's locators first in numba's list (once per process; numba's order otherwise kept)."""
+    """Put the suite's locators first in numba's list (once per process; numba's order otherwise kept); the first
+    time, prune the suite's user cache folder to the :data:`KEEP_VERSIONS` versions used last."""
     locators = _CACHE_IMPL._locator_classes
     if SuiteUserCacheLocator not in locators:
         locators[0:0] = [SuiteUserProvidedCacheLocator, SuiteUserCacheLocator]
+        folder = user_cache_dir("numba") / version_folder()
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            os.utime(folder)  # used now: the pruning keeps the versions used last
+        except OSError:
+            return
+        prune_versions(folder.parent)

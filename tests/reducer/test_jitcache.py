@@ -109,3 +109,89 @@ def test_the_caches_go_to_the_user_cache_folder(tmp_path):
     written = sorted((tmp_path / "cache" / "numba").rglob("*.nbi"))
     assert written, "no numba index in the user cache folder"
     assert not list((tmp_path / "pkg").rglob("*.nbi"))
+
+
+KINDS = "from typing import NamedTuple\n\n\nclass Kind(NamedTuple):\n    a: float\n"
+CALLER_KIND = textwrap.dedent("""\
+    import numba
+
+    from reducer import jitcache
+
+    jitcache.install()
+
+
+    @numba.njit(cache=True)
+    def g(x):
+        return x[0] + 1.0
+    """)
+RUN_KIND = textwrap.dedent("""\
+    import sys
+    from pathlib import Path
+
+    from reducer import jitcache
+
+    root = Path(sys.argv[1])
+    sys.path.insert(0, str(root))
+    jitcache.ROOT, jitcache.PACKAGES = root, ("pkg",)
+    from pkg.caller import g
+
+    if sys.argv[2] == "kind":
+        from pkg.kinds import Kind
+
+        print(g(Kind(1.0)))
+    else:  # a plain tuple: another signature, whose lookup reads the index first
+        print(g((1.0,)))
+    """)
+
+
+def test_an_index_naming_a_module_that_is_gone_does_not_break_a_checkout_without_it(tmp_path):
+    """A cached function called with a type of a module (process 1), then that module deleted and a numba source
+    changed, as a checkout of an earlier commit does (process 2): the second process compiles afresh. Before the
+    version folders numba unpickled the old index's signatures before comparing its stamp and raised
+    ModuleNotFoundError (seen on the rolled-mesh experiment's branch, 2026-12-21)."""
+    repo = Path(jitcache.__file__).resolve().parent.parent
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "__init__.py").write_text("")
+    (tmp_path / "pkg" / "kinds.py").write_text(KINDS)
+    (tmp_path / "pkg" / "caller.py").write_text(CALLER_KIND)
+    script = tmp_path / "run.py"
+    script.write_text(RUN_KIND)
+    env = {"PYTHONPATH": str(repo), "PATH": "/usr/bin:/bin", "PYTHONDONTWRITEBYTECODE": "1",
+           "THREERING_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run(mode):
+        return subprocess.run([sys.executable, str(script), str(tmp_path), mode], capture_output=True, text=True,
+                              cwd=repo, env=env)
+
+    first = run("kind")
+    assert first.returncode == 0, first.stderr
+    assert float(first.stdout) == 2.0
+    (tmp_path / "pkg" / "kinds.py").unlink()
+    (tmp_path / "pkg" / "caller.py").write_text(CALLER_KIND + "\n# another version\n# numba\n")
+    second = run("float")
+    assert second.returncode == 0, second.stderr[-2000:]
+    assert float(second.stdout) == 2.0
+    assert len(list((tmp_path / "cache" / "numba").glob("src-*"))) == 2
+
+
+def test_pruning_keeps_the_versions_used_last_and_the_recent_ones(tmp_path):
+    """Of ten version folders, the current one, the newest keep - 1 others and any used within the recent window
+    stay; only src-* folders are touched."""
+    import os
+
+    now = 1_000_000.0
+    for k in range(10):
+        d = tmp_path / f"src-{k:016x}"
+        d.mkdir()
+        os.utime(d, (now - 1e5 * (k + 1), now - 1e5 * (k + 1)))
+    recent = tmp_path / "src-recent0000000"
+    recent.mkdir()
+    os.utime(recent, (now - 10.0, now - 10.0))
+    legacy = tmp_path / "contacts_0123"
+    legacy.mkdir()
+    os.utime(legacy, (now - 1e7, now - 1e7))
+    gone = jitcache.prune_versions(tmp_path, keep=4, recent_s=3600.0, now=now)
+    left = sorted(d.name for d in tmp_path.iterdir())
+    # the recent one plus the two newest of the old ones make keep - 1 = 3 others; the other eight old ones go
+    assert sorted(d.name for d in gone) == [f"src-{k:016x}" for k in range(2, 10)]
+    assert left == sorted(["contacts_0123", "src-recent0000000", "src-0000000000000000", "src-0000000000000001"])
