@@ -22,9 +22,12 @@ ltca``: the tooth pairs at the state, every tooth with its own deviation) reads 
 only through the teeth in mesh over the one mesh cycle its tables span); with another mesh model the pitch errors
 do not move the statistics.
 
-**Samples** are drawn by one :func:`numpy.random.default_rng` generator seeded with ``seed``, in the client before
-anything is submitted, field after field in the order given (:func:`draw`): a table depends on the seed, the
-fields, their order and the sample count, not on the workers.
+**Samples** are drawn in the client before anything is submitted, each sample from its own generator: sample ``k``
+from :func:`numpy.random.default_rng` of ``numpy.random.SeedSequence(seed, spawn_key=(k,))`` (the ``k``-th child
+that ``SeedSequence(seed).spawn`` gives), field after field in the order given (:func:`draw`). So a sample's values
+depend on the seed, the fields, their order and its index, not on the sample count nor on the workers: a study of
+1000 samples begins with the 100 of the same study at 100 samples (run into the same folder, its result cache
+``OUT/cache`` serves their runs).
 
 **Statistics** of a sample's run (:func:`sample_statistics`), on the steady window of
 :func:`comparison.metrics.steady_window` (whole crank revolutions): the plate load-sharing factor
@@ -303,10 +306,18 @@ def parse_vary(items: Sequence[str], design) -> list[Vary]:
 
 
 def draw(varies: Sequence[Vary], samples: int, seed: int) -> list[np.ndarray]:
-    """Per field, the drawn *values* (nominal + deviation, SI), (samples,), from one generator seeded with
-    ``seed``, field after field; of a whole pitch list the drawn deviations (samples, teeth)."""
-    rng = np.random.default_rng(seed)
-    return [v.dist.draw(rng, samples) + (0.0 if v.field.whole_list else v.field.nominal) for v in varies]
+    """Per field, the drawn *values* (nominal + deviation, SI), (samples,); of a whole pitch list the drawn
+    deviations (samples, teeth). Sample ``k`` from its own generator (``SeedSequence(seed, spawn_key=(k,))``), its
+    fields in order: its values do not depend on ``samples``."""
+    per_sample = []
+    for k in range(samples):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
+        per_sample.append([v.dist.draw(rng, 1)[0] for v in varies])
+    out = []
+    for f, v in enumerate(varies):
+        col = np.array([row[f] for row in per_sample])
+        out.append(col + (0.0 if v.field.whole_list else v.field.nominal))
+    return out
 
 
 def table_value(ref: FieldRef, value) -> float:

@@ -89,6 +89,17 @@ def test_the_draws_depend_on_the_seed_only(design):
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
+def test_a_sample_does_not_depend_on_the_sample_count(design):
+    """Sample k's values are the same in a study of 5 and of 200 samples (each sample its own generator), so a
+    grown study begins with the smaller one; and the samples are not all alike (independent generators)."""
+    varies = M.parse_vary([f"{CLEARANCE}=uniform(0 um, 10 um)", "mesh.transmission_error=normal(1 um, 0.2 um)",
+                           "tooth_errors.plate_pitch_deviations=iso1328(grade=6)"], design)
+    small, large = M.draw(varies, 5, 11), M.draw(varies, 200, 11)
+    for s, g in zip(small, large, strict=True):
+        assert np.array_equal(s, g[:5])
+    assert np.unique(large[0]).size == 200 and np.unique(large[1]).size == 200
+
+
 def test_iso1328_draws_per_tooth_pitch_deviations_of_the_grade(design, data):
     """iso1328(grade=6) on the plate's pitch list: per sample the generator's reducer.tooth_errors draw (64
     position deviations whose single pitch steps lie within the ISO 1328-1 f_pT, about +-1.2 f_pT after closing the
@@ -101,9 +112,10 @@ def test_iso1328_draws_per_tooth_pitch_deviations_of_the_grade(design, data):
     assert ref.whole_list and ref.column == "tooth_errors.plate_pitch_deviations_Fp_m"
     values = M.draw(varies, 4, seed=9)
     assert values[0].shape == (4, design.plate_gear.teeth)
-    rng = np.random.default_rng(9)
-    expected = [random_position_deviations(6, design.plate_gear, rng) for _ in range(4)]
-    assert np.array_equal(values[0], np.stack(expected))  # drawn first, from the one generator
+    expected = [random_position_deviations(6, design.plate_gear,
+                                           np.random.default_rng(np.random.SeedSequence(9, spawn_key=(k,))))
+                for k in range(4)]
+    assert np.array_equal(values[0], np.stack(expected))  # drawn first, each sample from its own generator
     g = design.plate_gear
     f_pt = iso1328_single_pitch_tolerance(6, module_m=g.module_m, reference_diameter_m=g.module_m * g.teeth)
     # ISO 1328-1:2013, 5.3.1 for d = 128 mm, m = 2 mm, class 6: (0.001 d + 0.4 m + 5) sqrt(2)^(6 - 5) um = 8.38 um
