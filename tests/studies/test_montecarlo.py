@@ -235,6 +235,22 @@ def test_planetary_bearing_clearance_raises_the_load_sharing_factor(study, desig
     assert ls == sorted(ls)
 
 
+def test_a_grown_study_begins_with_the_smaller_one_and_its_cache_serves_those_runs(study, tmp_path, capsys):
+    """The 3-sample study grown to 4 in a copy of its folder: its first three rows are the 3-sample study's, and
+    the cache serves their runs and the nominal one (one run computed)."""
+    import shutil
+
+    out = tmp_path / "grown"
+    shutil.copytree(study, out)
+    capsys.readouterr()
+    grown = [a if a != "3" else "4" for a in STUDY]
+    assert main([*grown, "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["runs_from_cache"] == 4 and summary["runs_computed"] == 1, summary
+    small, large = _csv(study / "montecarlo.csv"), _csv(out / "montecarlo.csv")
+    assert len(large) == 4 and large[:3] == small
+
+
 def test_zero_variation_gives_the_nominal_run_and_the_nominal_matches_the_statics(study, design, tmp_path, capsys):
     """normal(0, 0 um): every sample is the nominal design, so its statistics equal the nominal run's exactly
     (computed separately: no cache). The nominal factor is the statics' crank-order one (1.0889) plus the
