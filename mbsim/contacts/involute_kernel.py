@@ -148,9 +148,10 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
     plate the closed contacts' loads solved together with their coupling (:func:`reducer.ltca.fe_loads_into`, the
     law of :func:`reducer.ltca.mesh_forces_fe`), then applied one by one as :func:`involute_forces` applies them.
     ``vec``, ``ints``, ``ok``, ``K``, ``J``: :func:`reducer.ltca.fe_scratch` (no allocation here). ``prev_i`` (N, 1 +
-    n) int64 and ``prev_f`` (N, n): each plate's closed contacts of the last call (count, keys) and their loads, from
-    which Newton's method starts (the contacts of consecutive steps are mostly the same; a new one starts at 0); a
-    count of 0 (:meth:`InvoluteKernel.reset`) starts from the uncoupled loads."""
+    n) int64 and ``prev_f`` (N, 2, n): each plate's closed contacts of the last call (count, keys), their loads and
+    the change of each load from the call before (0 for a contact new at the last call), from which Newton's method
+    starts (the last load plus its last change: the contacts of consecutive steps are mostly the same; a new one
+    starts at 0); a count of 0 (:meth:`InvoluteKernel.reset`) starts from the uncoupled loads."""
     n = plate_body.shape[0]
     ob = out_body
     for q in range(6):
@@ -202,20 +203,30 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
             upy = cvel[pb, 4] + wz2 * (px - subtree_com[rp, 0])
             closing[c] = -((uox - upx) * fx + (uoy - upy) * fy)
         n_prev = prev_i[i, 0]
+        last = vec[4]  # each contact's load at the last call (scratch row free until the Newton solve)
         for c in range(m):
             key = fe_contact_key(table, c)
             ints[0, c] = key
             loads[c] = 0.0
+            last[c] = -1.0  # a new contact: no last load
             for e in range(n_prev):
                 if prev_i[i, 1 + e] == key:
-                    loads[c] = prev_f[i, e]
+                    # the start: the last load plus its last change (a line through the last two steps' loads:
+                    # the start's residual falls from about 1e-3 to below 1e-6 of the loads, and one Newton step
+                    # reaches the 1e-12 tolerance where two were needed; the solution is the same to it)
+                    last[c] = prev_f[i, 0, e]
+                    loads[c] = prev_f[i, 0, e] + prev_f[i, 1, e]
                     break
         for c in range(m):
             prev_i[i, 1 + c] = ints[0, c]  # the keys, before the coupling's scratch takes ints
+        for c in range(m):
+            prev_f[i, 1, c] = last[c]  # parked: vec[4] is the Newton's residual
         fe_loads_into(g, law, table, m, th1, gx - ox, gy - oy, beta, vec, ints, ok, K, J, n_prev > 0)
         prev_i[i, 0] = m
         for c in range(m):
-            prev_f[i, c] = loads[c]
+            f_last = prev_f[i, 1, c]
+            prev_f[i, 1, c] = loads[c] - f_last if f_last >= 0.0 else 0.0  # no change known for a new contact
+            prev_f[i, 0, c] = loads[c]
         for c in range(m):
             f = loads[c]
             if f <= 0.0:
@@ -343,8 +354,9 @@ class InvoluteKernel:
         # the FE law's scratch (reducer.ltca.fe_scratch; one contact's worth, unused, with the potential-energy law)
         self.n = n = design.layout.n_plates
         size = FE_MAX_CLOSED if fe_law is not None else 1
-        # + each plate's closed contacts of the last step (count and keys; loads): the law's Newton starts there
-        self.scratch = fe_scratch(size) + (np.zeros((n, size + 1), dtype=np.int64), np.zeros((n, size)))
+        # + each plate's closed contacts of the last step (count and keys; loads and their last change): the law's
+        # Newton starts from their line
+        self.scratch = fe_scratch(size) + (np.zeros((n, size + 1), dtype=np.int64), np.zeros((n, 2, size)))
         self.gamma = np.array([plate_tooth_turn(design, i) for i in range(n)])
         self.lb = float(design.layout.bearing_offset_m)
         self.window = int(window)

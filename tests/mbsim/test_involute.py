@@ -15,6 +15,7 @@ from mbsim.builder import BuildOptions
 from mbsim.contacts.involute import InvoluteContact
 from mbsim.prototype import Prototype
 from mbsim.static_mesh import static_mesh
+from mbsim.stepping import step_functions
 from reducer import kinematics as kin
 from reducer import ltca
 from reducer.design import load_design, shipped_designs
@@ -222,6 +223,33 @@ def test_fe_law_compiled_steps_equal_python_steps(design):
     np.testing.assert_array_equal(results[1][0], results[0][0])
     np.testing.assert_array_equal(results[1][1], results[0][1])
     assert results[0][1][:, 4].min() >= 2  # loaded: several pairs on every plate
+
+
+def test_fe_law_steps_started_from_the_last_steps_give_the_cold_solution(design):
+    """The FE law's solve in a step starts from the last steps' loads (their line through the last two steps, by
+    contact key): after 200 compiled steps from a loaded state, the loads of the next step's state are those of a
+    solve from the uncoupled loads (:meth:`InvoluteKernel.reset`) at the same state, to 1e-9 of the plate's load
+    (Newton's tolerance is 1e-12 of the loads: a start that led to another solution, or a looser convergence, fails
+    here)."""
+    ref = _loaded_state(design)
+    case = short_case(design)
+    proto = Prototype(design, case, options=BuildOptions(contact_model="involute"))
+    _with_fe_law(proto, design, case)
+    m, d = proto.model, proto.data
+    mujoco.mj_copyData(d, m, ref.data)
+    kernel = proto.contact.kernel
+    kernel.reset()
+    kernel.step(m, d, 200, step_functions())
+    mujoco.mj_step1(m, d)
+    assert np.all(kernel.scratch[5][:, 0] > 0)  # every plate's last contacts kept: the next solve starts warm
+    kernel.apply(m, d)
+    warm = kernel.stats.copy()
+    kernel.reset()
+    kernel.apply(m, d)
+    cold = kernel.stats.copy()
+    assert warm[:, 4].min() >= 2
+    np.testing.assert_array_equal(warm[:, 4], cold[:, 4])
+    np.testing.assert_allclose(warm[:, :4], cold[:, :4], rtol=0, atol=1e-9 * cold[:, 0].max())
 
 
 def test_the_compliance_model_option_selects_the_fe_law(design):
