@@ -895,15 +895,17 @@ def mesh_forces_fe(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
 FE_MAX_CLOSED = 64
 """Closed contacts of one plate that :func:`fe_scratch`'s default holds (the shipped designs close 3-8 at 2.7x their
 load; more is refused, never truncated)."""
-FE_SCRATCH_ROWS = 6
+FE_LINE_ROWS = 10
+"""Rows per contact of the Newton solve's law lines (:func:`_fe_law_line_into`)."""
+FE_SCRATCH_ROWS = 6 + FE_LINE_ROWS
 """Float rows of :func:`fe_scratch`'s vector scratch: q, p, closing, loads, residual, slope (the coupling's phase
-weights share the residual's row: they are used before it)."""
+weights share the residual's row: they are used before it), then the Newton solve's law lines."""
 
 
 @register_jitable
 def fe_scratch(n):
-    """The scratch of :func:`mesh_forces_fe_into` for up to ``n`` closed contacts: (vectors (6, n), int64 (2, n),
-    bool (n,), coupling (n, n), Jacobian (n, n))."""
+    """The scratch of :func:`mesh_forces_fe_into` for up to ``n`` closed contacts: (vectors (FE_SCRATCH_ROWS, n),
+    int64 (2, n), bool (n,), coupling (n, n), Jacobian (n, n))."""
     return (np.empty((FE_SCRATCH_ROWS, n)), np.empty((2, n), dtype=np.int64), np.empty(n, dtype=np.bool_),
             np.empty((n, n)), np.empty((n, n)))
 
@@ -936,8 +938,9 @@ def fe_contact_key(table, c):
 def mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                         slack, acc, win, vec, ints, ok, K, J):
     """:func:`mesh_forces_fe` with every array owned by the caller (no allocation; :func:`fe_scratch` makes them
-    once): ``win`` (2, 2) int64, ``vec`` (6, n), ``ints`` (2, n) int64, ``ok`` (n,) bool, ``K`` and ``J`` (n, n),
-    ``n`` at least the closed contacts of one plate (more raise ValueError: never a truncated sum). Returns the
+    once): ``win`` (2, 2) int64, ``vec`` (FE_SCRATCH_ROWS, n), ``ints`` (2, n) int64, ``ok`` (n,) bool, ``K`` and
+    ``J`` (n, n), ``n`` at least the closed contacts of one plate (more raise ValueError: never a truncated sum).
+    Returns the
     number ``m`` of closed contacts, left at the top of ``table`` with their positions in ``vec[0]`` (mirrored),
     ``vec[1]``, which carry in ``ok``, their loads in ``vec[3]`` and their coupling in ``K[:m, :m]``."""
     for q in range(6):
@@ -1158,7 +1161,7 @@ def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J, warm
     q, p, closing, f, r, slope = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
     _fe_rows_into(g, m, table, th1, dx, dy, q, p, ok)  # positions relative to W's centre
     _fe_coupling_into(law, table, m, p, ok, K, ints[0], r, ints[1])
-    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm)
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm, vec[6:])
 
 
 @register_jitable
@@ -1169,14 +1172,87 @@ def _fe_newton(law, q, K, table, closing, beta, ok, m, f):
     J = np.empty((m, m))
     r = np.empty(m)
     slope = np.empty(m)
-    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, False)
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, False, np.empty((FE_LINE_ROWS, m)))
 
 
 @register_jitable(_nrt=False)
-def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm=False):
-    """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r`` and ``slope`` (no allocation); ``warm``:
+def _fe_law_segment(law, i, delta):
+    """The piece of the tabulated law's position row ``i`` (``reducer.compliance._law_row``) that holds the approach
+    ``delta``: ``(lo, hi, F, s, a, k)``, the load ``F + s (d - a)`` with the slope ``k`` reported for every ``d`` in
+    the open interval ``(lo, hi)`` (its ends excluded: there ``_law_row`` may take the other branch), the same
+    branch and arithmetic as ``_law_row``: the same bits."""
+    ap = law.approach
+    fl = law.loads
+    n = fl.size
+    if delta <= 0.0:
+        return -np.inf, 0.0, 0.0, 0.0, 0.0, fl[0] / ap[i, 0]
+    if delta <= ap[i, 0]:
+        s = fl[0] / ap[i, 0]
+        return 0.0, ap[i, 0], 0.0, s, 0.0, s
+    if delta >= ap[i, n - 1]:
+        s = (fl[n - 1] - fl[n - 2]) / (ap[i, n - 1] - ap[i, n - 2])
+        return ap[i, n - 1], np.inf, fl[n - 1], s, ap[i, n - 1], s
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ap[i, mid] <= delta:
+            lo = mid
+        else:
+            hi = mid
+    s = (fl[hi] - fl[lo]) / (ap[i, hi] - ap[i, lo])
+    return ap[i, lo], ap[i, hi], fl[lo], s, ap[i, lo], s
+
+
+@register_jitable(_nrt=False)
+def _fe_law_line_into(law, qc, delta, L, c):
+    """:func:`reducer.compliance.pair_law_load` ``(law, qc, delta)`` (the same load and slope, bit for bit), keeping
+    in column ``c`` of ``L`` (FE_LINE_ROWS, n) the law as a line around ``delta`` (:func:`_fe_law_at` then gives the
+    law at another approach in that line's interval without the position lookup and the binary searches): the
+    interval, the weight between the two position rows and each row's piece (:func:`_fe_law_segment`), the
+    slope."""
+    n_p = law.approach.shape[0]
+    x = (qc - law.q0) / law.dq
+    if x <= 0.0:
+        i0, i1, w = 0, 0, 0.0
+    elif x >= n_p - 1:
+        i0, i1, w = n_p - 1, n_p - 1, 0.0
+    else:
+        i0 = int(math.floor(x))
+        i1 = i0 + 1
+        w = x - i0
+    lo0, hi0, f0, s0, a0, k0 = _fe_law_segment(law, i0, delta)
+    lo1, hi1, f1, s1, a1, k1 = _fe_law_segment(law, i1, delta)
+    L[0, c] = max(lo0, lo1)
+    L[1, c] = min(hi0, hi1)
+    L[2, c], L[3, c], L[4, c], L[5, c], L[6, c], L[7, c], L[8, c] = w, f0, s0, a0, f1, s1, a1
+    # one row (w = 0; the position at or beyond the table's ends): (1 - 0) f0 + 0 f1 is f0, bit for bit
+    k = (1.0 - w) * k0 + w * k1
+    L[9, c] = k
+    return (1.0 - w) * (f0 + s0 * (delta - a0)) + w * (f1 + s1 * (delta - a1)), k
+
+
+@register_jitable(_nrt=False)
+def _fe_law_at(law, q, L, c, delta):
+    """:func:`reducer.compliance.pair_law_load` ``(law, q[c], delta)``, bit for bit: from contact ``c``'s line in
+    ``L`` while ``delta`` is inside its interval (within a Newton solve the approach moves by 1e-4 of itself or
+    less: mostly four multiply-adds where the lookup takes two binary searches), else looked up and kept
+    (:func:`_fe_law_line_into`). A column whose interval is empty (``L[0, c] = inf``) is looked up."""
+    if L[0, c] < delta < L[1, c]:
+        w = L[2, c]
+        return (1.0 - w) * (L[3, c] + L[4, c] * (delta - L[5, c])) + w * (L[6, c] + L[7, c] * (delta - L[8, c])), \
+            L[9, c]
+    return _fe_law_line_into(law, q[c], delta, L, c)
+
+
+@register_jitable(_nrt=False)
+def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm, L):
+    """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r``, ``slope`` and the law lines ``L``
+    (FE_LINE_ROWS, >= m; :func:`_fe_law_at`: the law's loads and slopes bit for bit) (no allocation); ``warm``:
     from the loads given in ``f`` (those of contacts that cannot carry set to 0). Not converged in 30 iterations:
     ValueError."""
+    for c in range(m):
+        L[0, c] = np.inf  # no line yet
+        L[1, c] = -np.inf
     for c in range(m):
         if warm:
             if not ok[c] or f[c] < 0.0:
@@ -1185,7 +1261,7 @@ def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm
         f[c] = 0.0
         if ok[c]:
             delta = -table[c, C_GAP]
-            fc, kc = pair_law_load(law, q[c], delta)
+            fc, kc = _fe_law_at(law, q, L, c, delta)
             f[c] = max(fc * (1.0 + beta * closing[c] / delta), 0.0) if fc > 0.0 else 0.0
     for _ in range(30):
         worst = 0.0
@@ -1194,7 +1270,7 @@ def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm
             delta = -table[c, C_GAP]
             for d in range(m):
                 delta -= K[c, d] * f[d]
-            fc, kc = pair_law_load(law, q[c], delta)
+            fc, kc = _fe_law_at(law, q, L, c, delta)
             on = ok[c] and fc > 0.0  # then delta > 0 (the law carries only a positive approach)
             g = 0.0
             if on:

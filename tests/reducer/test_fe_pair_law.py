@@ -209,3 +209,48 @@ def test_per_step_forces_without_allocation_are_the_allocating_ones(model):
     with pytest.raises(ValueError, match="more closed contacts than its scratch holds"):
         into(g, law, th1, x2, y2, model.gamma0, np.empty((ltca.PAIR_MAX_CONTACTS, tc.N_COLUMNS)), b, slack,
              np.empty((2, 2), dtype=np.int64), *ltca.fe_scratch(1))
+
+
+def test_newton_law_lines_are_the_law_bit_for_bit():
+    """The Newton solve's law lines (reducer.ltca._fe_law_at: the law kept as a line around the last approach of each
+    contact, looked up again when the approach leaves its interval) give reducer.compliance.pair_law_load's load
+    and slope bit for bit: positions before, on, between and beyond the tabulated rows; approaches negative, zero,
+    on and between the tabulated ones and beyond the last, each after a first approach on the same piece, on
+    another piece and on none (a fresh column)."""
+    from numba import njit
+
+    from reducer.fe_law_tables import packaged_fe_pair_law
+
+    @njit
+    def lines(law, qs, first, second, out):
+        L = np.empty((ltca.FE_LINE_ROWS, 1))
+        q = np.empty(1)
+        for a in range(qs.size):
+            q[0] = qs[a]
+            for b in range(first.size):
+                for c in range(second.size):
+                    L[0, 0], L[1, 0] = np.inf, -np.inf
+                    if not np.isnan(first[b]):
+                        ltca._fe_law_at(law, q, L, 0, first[b])
+                    f, s = ltca._fe_law_at(law, q, L, 0, second[c])
+                    out[a, b, c, 0], out[a, b, c, 1] = f, s
+
+    @njit
+    def lookups(law, qs, second, out):
+        for a in range(qs.size):
+            for c in range(second.size):
+                out[a, c, 0], out[a, c, 1] = cp.pair_law_load(law, qs[a], second[c])
+
+    for law in (_law(coupling=2e-10, curvature=0.3), packaged_fe_pair_law(load_design())):
+        n_p = law.approach.shape[0]
+        qs = law.q0 + law.dq * np.array([-1.5, 0.0, 0.37, 3.0, 5.5, n_p - 1.0, n_p - 1.25, n_p + 2.0])
+        row = law.approach[3]
+        ap = np.concatenate([[-1e-6, 0.0, 0.3 * row[0]], row, 0.5 * (row[1:] + row[:-1]), [1.7 * row[-1]]])
+        second = np.concatenate([ap, ap * (1 + 1e-7), ap * (1 - 1e-7)])
+        first = np.concatenate([[np.nan], ap, ap * (1 + 3e-8)])
+        got = np.empty((qs.size, first.size, second.size, 2))
+        lines(law, qs, first, second, got)
+        want = np.empty((qs.size, second.size, 2))
+        lookups(law, qs, second, want)
+        np.testing.assert_array_equal(got, np.broadcast_to(want[:, None], got.shape))
+        assert np.count_nonzero(want[..., 0] > 0) > 0.7 * want[..., 0].size
