@@ -1,5 +1,6 @@
 """The compiled twins (numba) of :mod:`lumped.model`'s functions, over the same source: the right-hand side, its
-finite-difference Jacobian and the force elements at the samples (the run's post-processing)."""
+finite-difference Jacobian (the full one for scipy's integrators; the acceleration's blocks alone for the SDIRK's
+reduced Newton solve) and the force elements at the samples (the run's post-processing)."""
 
 from __future__ import annotations
 
@@ -38,6 +39,31 @@ def jacobian_compiled(t, y, p, scale):
     """Finite-difference Jacobian d rhs / d y, shape (2 n_dof, 2 n_dof); ``scale`` (2 n_dof,) floors the
     differencing steps (1e-7 of ``max(|y_j|, scale_j)``)."""
     return _fd_jacobian(t, y, model.rhs(t, y, p), p, scale)
+
+
+@numba.njit(cache=True)
+def acceleration_jacobian_into(t, y, p, scale, Jq, Jv, a0, a1, yp, work):
+    """The acceleration's rows of :func:`jacobian_compiled` (the others, ``d v / d (q, v) = (0, I)``, are known):
+    ``d acc / d q`` into ``Jq`` and ``d acc / d v`` into ``Jv`` (n_dof, n_dof), the same forward differences (the
+    same steps, the columns in the same order) with :func:`lumped.model.acceleration_into` and no allocation.
+    Scratch: ``a0`` (n_dof,) receives the acceleration at ``y``, ``a1`` (n_dof,), ``yp`` (2 n_dof,), ``work`` the
+    scratch of :func:`lumped.model.evaluate_into`."""
+    n = y.size
+    m = n // 2
+    model.acceleration_into(t, y[:m], y[m:], p, a0, work)
+    for j in range(n):
+        yp[j] = y[j]
+    for j in range(n):
+        h = 1e-7 * max(abs(y[j]), scale[j])
+        yp[j] = y[j] + h
+        model.acceleration_into(t, yp[:m], yp[m:], p, a1, work)
+        if j < m:
+            for i in range(m):
+                Jq[i, j] = (a1[i] - a0[i]) / h
+        else:
+            for i in range(m):
+                Jv[i, j - m] = (a1[i] - a0[i]) / h
+        yp[j] = y[j]
 
 
 @numba.njit(cache=True)

@@ -585,17 +585,28 @@ def evaluate(t, q, v, p):
     (:func:`_plate_bearings`). Each adds its forces to ``gen`` and writes its own force elements.
     """
     n = p.n_plates
+    out = (np.empty(dof_count(p)), np.empty(n), np.empty(n), np.empty((1 + 2 * n, 2)), np.empty(n),
+           np.empty((n, 3)), np.empty(6))
+    evaluate_into(t, q, v, p, out)
+    return out[0], out[1], out[2], out[3], out[4], out[5]
+
+
+@register_jitable
+def evaluate_into(t, q, v, p, out):
+    """:func:`evaluate` into the caller's arrays ``out`` = ``(gen, mesh_f, mesh_d, bearing, contacts, mesh_w,
+    law)``, the shapes of :func:`evaluate`'s outputs and ``law`` (6,), the tooth-pair mesh's scratch (the integrator
+    allocates them once, so that a right-hand side allocates nothing); every element is written (``gen`` zeroed
+    first)."""
+    gen, mesh_f, mesh_d, bearing, contacts, mesh_w, law = out
+    n = p.n_plates
     n_dof = dof_count(p)
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si
     w_c = p.omega_c * s
-    gen = np.zeros(n_dof)
-    mesh_f = np.zeros(n)
-    mesh_d = np.zeros(n)
-    contacts = np.zeros(n)
-    bearing = np.zeros((1 + 2 * n, 2))
-    law = np.zeros(6)
-    mesh_w = np.zeros((n, 3))
+    for k in range(n_dof):
+        gen[k] = 0.0
+    for k in range(6):
+        law[k] = 0.0
     _output_forces(q, v, p, s, gen, bearing)
     for i in range(n):
         phase = 2.0 * math.pi * i / n
@@ -606,7 +617,6 @@ def evaluate(t, q, v, p):
             _line_of_action_mesh(i, p, nx, ny, delta, ddelta, e, de, psi, gen, mesh_f, contacts, mesh_w)
         mesh_d[i] = delta - e
         _plate_bearings(i, q, v, p, th_c, w_c, phase, gen, bearing)
-    return gen, mesh_f, mesh_d, bearing, contacts, mesh_w
 
 
 @register_jitable(_nrt=False)
@@ -792,15 +802,30 @@ def acceleration(t, q, v, p):
 
 
 @register_jitable(inline='always')
+def acceleration_into(t, q, v, p, a, work):
+    """:func:`acceleration` into ``a`` (n_dof,), with ``work`` the scratch of :func:`evaluate_into` (its
+    ``out``): no allocation (the integrator's Newton iterations and Jacobian columns)."""
+    evaluate_into(t, q, v, p, work)
+    acceleration_from_into(t, work[0], p, a)
+
+
+@register_jitable(inline='always')
 def acceleration_from(t, gen, p):
     """qddot (n_dof,) from the generalised forces ``gen`` of :func:`evaluate` at time t (with a_b, as above)."""
+    a = np.empty(dof_count(p))
+    acceleration_from_into(t, gen, p, a)
+    return a
+
+
+@register_jitable(inline='always')
+def acceleration_from_into(t, gen, p, a):
+    """:func:`acceleration_from` into ``a`` (n_dof,)."""
     n = p.n_plates
     s, ds, si = ramp3(t, p.ramp_time)
     th_c = p.omega_c * si
     w_c = p.omega_c * s
     al_c = p.omega_c * ds
     bx, by = base_acceleration(p, t)
-    a = np.empty(dof_count(p))
     a[0] = gen[0] / p.m_w - bx
     a[1] = gen[1] / p.m_w - p.gravity - by
     a[2] = gen[2] / p.i_w - p.ratio * al_c
@@ -818,19 +843,26 @@ def acceleration_from(t, gen, p):
     if p.support_free == 1:
         # the support crank's absolute angle is theta_c + phi_s: its nominal acceleration is theta_c''
         a[3 + 3 * n] = gen[3 + 3 * n] / p.i_s - al_c
-    return a
 
 
 @register_jitable
 def rhs(t, y, p):
     """dy/dt for the first-order state y = (q, qdot), shape (2 n_dof,) -> (2 n_dof,)."""
     n_dof = dof_count(p)
-    q = y[:n_dof]
-    v = y[n_dof:]
     out = np.empty(2 * n_dof)
-    out[:n_dof] = v
-    out[n_dof:] = acceleration(t, q, v, p)
+    rhs_into(t, y, p, out)
     return out
+
+
+@register_jitable(inline='always')
+def rhs_into(t, y, p, out):
+    """:func:`rhs` into ``out`` (2 n_dof,) (the scratch of :func:`evaluate_into` allocated here)."""
+    n_dof = dof_count(p)
+    n = p.n_plates
+    work = (np.empty(n_dof), np.empty(n), np.empty(n), np.empty((1 + 2 * n, 2)), np.empty(n), np.empty((n, 3)),
+            np.empty(6))
+    out[:n_dof] = y[n_dof:]
+    acceleration_into(t, y[:n_dof], y[n_dof:], p, out[n_dof:], work)
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -3,10 +3,13 @@ gamma = 1 - 1/sqrt 2) compiled with numba over the *same* :func:`lumped.model.rh
 
 Fixed substeps per output sample; simplified Newton (stages started from the last two stage derivatives
 extrapolated, a rate-based stopping test: :data:`PREDICTOR`, :data:`NEWTON_KAPPA`) with a finite-difference Jacobian
-(:func:`lumped.compiled.jacobian_compiled`) refreshed every ``jac_every`` steps (and whenever Newton is slow); a small
-LU with partial pivoting written out here (numba has no scipy.linalg). A step whose Newton iteration fails even with
-a fresh Jacobian is halved (down to 2^-:data:`MAX_HALVINGS` of the nominal step: the kinks of the dead zones need
-this) and grows back by doubling.
+of the acceleration (:func:`lumped.compiled.acceleration_jacobian_into`) refreshed every ``jac_every`` steps (and
+whenever Newton is slow); each Newton iteration's linear system reduced from the 2 n_dof unknowns of the first-order
+state to the n_dof of the accelerations (:func:`_iteration_matrix_into`), solved by a small LU with partial pivoting
+written out here (numba has no scipy.linalg); no allocation per step (the right-hand sides are
+:func:`lumped.model.acceleration_into` into arrays allocated once per call). A step whose Newton iteration fails
+even with a fresh Jacobian is halved (down to 2^-:data:`MAX_HALVINGS` of the nominal step: the kinks of the dead
+zones need this) and grows back by doubling.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import numba
 import numpy as np
 
 from lumped import model
-from lumped.compiled import jacobian_compiled
+from lumped.compiled import acceleration_jacobian_into, rhs_compiled
 from lumped.integrators.base import Integrator, check_divergence
 from reducer import jitcache
 from reducer.errors import DesignError
@@ -39,10 +42,11 @@ without bringing them closer to a refined run (docs/benchmarks.md, "The judged l
 
 
 @numba.njit(cache=True)
-def _lu_factor(A):
-    n = A.shape[0]
-    LU = A.copy()
-    piv = np.arange(n)
+def _lu_factor_into(LU, piv):
+    """LU factorisation with partial pivoting of the matrix in ``LU``, in place; the row order into ``piv``."""
+    n = LU.shape[0]
+    for k in range(n):
+        piv[k] = k
     for k in range(n):
         m = k
         big = abs(LU[k, k])
@@ -65,13 +69,12 @@ def _lu_factor(A):
             if f != 0.0:
                 for j in range(k + 1, n):
                     LU[i, j] -= f * LU[k, j]
-    return LU, piv
 
 
 @numba.njit(cache=True)
-def _lu_solve(LU, piv, b):
+def _lu_solve_into(LU, piv, b, x):
+    """``x`` = the solution of ``A x = b`` from :func:`_lu_factor_into`'s factors of ``A`` (``x`` not ``b``)."""
     n = b.size
-    x = np.empty(n)
     for i in range(n):
         x[i] = b[piv[i]]
     for i in range(n):
@@ -84,22 +87,33 @@ def _lu_solve(LU, piv, b):
         for j in range(i + 1, n):
             s -= LU[i, j] * x[j]
         x[i] = s / LU[i, i]
-    return x
 
 
 @numba.njit(cache=True)
-def _iteration_matrix(t, y, p, gh, scale):
-    J = jacobian_compiled(t, y, p, scale)
-    n = y.size
-    A = -gh * J
-    for i in range(n):
-        A[i, i] += 1.0
-    return _lu_factor(A)
+def _iteration_matrix_into(t, y, p, gh, scale, LU, piv, Jq, Jv, a0, a1, yp, work):
+    """The reduced iteration matrix ``I - gh Jv - gh^2 Jq`` (n_dof, n_dof) factored into ``LU``, ``piv``, with ``Jq``
+    = d acc / d q and ``Jv`` = d acc / d v at ``(t, y)`` (:func:`lumped.compiled.acceleration_jacobian_into`;
+    ``Jq`` is kept for the right-hand sides of :func:`_stage`). For ``y = (q, v)`` the Jacobian of the right-hand
+    side is ``J = [[0, I], [Jq, Jv]]``, and ``(I - gh J) (dq, dv) = (r1, r2)`` is, eliminating ``dq = r1 + gh dv``,
+    ``(I - gh Jv - gh^2 Jq) dv = r2 + gh Jq r1``: an n_dof system in place of the 2 n_dof one (4x fewer operations
+    per solve, 8x fewer per factorisation), the same Newton iterates."""
+    acceleration_jacobian_into(t, y, p, scale, Jq, Jv, a0, a1, yp, work)
+    m = Jq.shape[0]
+    gh2 = gh * gh
+    for i in range(m):
+        for k in range(m):
+            LU[i, k] = -gh * Jv[i, k] - gh2 * Jq[i, k]
+        LU[i, i] += 1.0
+    _lu_factor_into(LU, piv)
 
 
-@numba.njit(cache=True)
-def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton, eta):
-    """Solve K = f(t, base + gh K) by simplified Newton; returns (K, iterations, converged, eta).
+@numba.njit(cache=True, inline="always")
+def _stage(t, base, K, gh, LU, piv, Jq, p, wscale, tol, max_newton, eta, ys, a, r1, r2, dv, work):
+    """Solve K = f(t, base + gh K) by simplified Newton, ``K`` (2 n_dof,) the starting value, updated in place;
+    returns (iterations, converged, eta). The linear system of each iteration, ``(I - gh J) dK = -G`` with
+    ``G = K - f(t, base + gh K)``, is solved reduced to n_dof unknowns (:func:`_iteration_matrix_into`: ``-G =
+    (r1, r2)``, ``dv`` from the factors, ``dq = r1 + gh dv``). Scratch: ``ys`` (2 n_dof,), ``a``, ``r1``, ``r2``,
+    ``dv`` (n_dof,), ``work`` (:func:`lumped.model.evaluate_into`'s).
 
     ``eta`` < 0: the displacement test (accept when the last update ``|gh dK|`` is below ``tol`` in the error
     weights ``wscale``). ``eta`` >= 0: Hairer and Wanner's rate-based test (Solving ODEs II, IV.8, (8.10)-(8.11)):
@@ -107,33 +121,47 @@ def _stage(t, y, base, K, gh, LU, piv, p, wscale, tol, max_newton, eta):
     contraction rate of the last two updates (the first update uses the previous stage's ``eta``, raised to 0.8
     and floored at the rounding level, as in RADAU5); accept when that estimate is below ``tol``; a rate >= 1 fails
     the stage. The returned ``eta`` is the stage's last (for the next stage)."""
-    n = y.size
+    n = K.size
+    m = n // 2
     err_old = 0.0
     for it in range(max_newton):
-        ys = base + gh * K
-        G = K - model.rhs(t, ys, p)
-        dK = _lu_solve(LU, piv, -G)
-        K = K + dK
-        err = 0.0
         for i in range(n):
-            e = abs(gh * dK[i]) / wscale[i]
+            ys[i] = base[i] + gh * K[i]
+        model.acceleration_into(t, ys[:m], ys[m:], p, a, work)
+        for i in range(m):
+            r1[i] = ys[m + i] - K[i]
+        for i in range(m):
+            s = 0.0
+            for k in range(m):
+                s += Jq[i, k] * r1[k]
+            r2[i] = (a[i] - K[m + i]) + gh * s
+        _lu_solve_into(LU, piv, r2, dv)
+        err = 0.0
+        for i in range(m):
+            dq = r1[i] + gh * dv[i]
+            K[i] += dq
+            K[m + i] += dv[i]
+            e = abs(gh * dq) / wscale[i]
+            if e > err:
+                err = e
+            e = abs(gh * dv[i]) / wscale[m + i]
             if e > err:
                 err = e
         if eta < 0.0:
             if err < tol:
-                return K, it + 1, True, eta
+                return it + 1, True, eta
             continue
         if it == 0:
             eta = max(eta, 1e-16) ** 0.8
         else:
             theta = err / err_old if err_old > 0.0 else 0.0
             if theta >= 1.0:
-                return K, it + 1, False, eta
+                return it + 1, False, eta
             eta = theta / (1.0 - theta)
         if eta * err < tol or err == 0.0:
-            return K, it + 1, True, eta
+            return it + 1, True, eta
         err_old = err
-    return K, max_newton, False, eta
+    return max_newton, False, eta
 
 
 def element_columns(n_plates: int) -> int:
@@ -151,37 +179,49 @@ def split_elements(E: np.ndarray, n_plates: int):
 
 
 @numba.njit(cache=True)
-def _sample_elements(t, y, p, row):
+def _sample_elements(t, y, p, row, work):
     """The force elements of :func:`lumped.model.evaluate` at the state ``y`` into ``row`` (the layout of
-    :func:`split_elements`)."""
+    :func:`split_elements`); ``work`` the scratch of :func:`lumped.model.evaluate_into`."""
     n_dof = y.size // 2
     n = p.n_plates
-    gen, f, d, b, c, w = model.evaluate(t, y[:n_dof].copy(), y[n_dof:].copy(), p)
-    row[:n] = f
-    row[n : 2 * n] = d
+    model.evaluate_into(t, y[:n_dof], y[n_dof:], p, work)
+    gen, f, d, b, c, w, law = work
     nb = 2 * (1 + 2 * n)
-    row[2 * n : 2 * n + nb] = b.ravel()
-    row[2 * n + nb : 3 * n + nb] = c
-    row[3 * n + nb :] = w.ravel()
+    for i in range(n):
+        row[i] = f[i]
+        row[n + i] = d[i]
+        row[2 * n + nb + i] = c[i]
+        for k in range(3):
+            row[3 * n + nb + 3 * i + k] = w[i, k]
+    for i in range(1 + 2 * n):
+        row[2 * n + 2 * i] = b[i, 0]
+        row[2 * n + 2 * i + 1] = b[i, 1]
 
 
 @numba.njit(cache=True)
-def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q, LU, piv, lu_state, kstate,
-                    predictor, kappa, elements):
-    """Integrate from t_out[0] with y0; returns (Y (n_out, n), R (n_out, n), status, t_stop, steps, jac_evals,
-    newton, halved, LU, piv): ``R`` the derivative of the state at each sample from the method (the last stage's
-    ``K2``: the method is stiffly accurate, its new state is the last stage's, so ``K2`` is the derivative the step
-    ends with, not ``f`` at the state amplified by the Newton residual; ``R[0]`` is ``kstate[0]``), ``newton`` the
-    Newton iterations of the accepted and failed stages (one right-hand side each), ``halved`` the steps halved,
-    ``LU``, ``piv`` the last iteration matrix's factors.
+def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, limit_q, LU, piv, Jq, lu_state, kstate,
+                    predictor, kappa, Y, R, elements, chunk_ends):
+    """Integrate from t_out[0] with y0 into ``Y`` (n_out, n) and ``R`` (n_out, n), the caller's; returns (status,
+    t_stop, last, steps, jac_evals, newton, halved): ``R`` the derivative of the state at each sample from the
+    method (the last stage's ``K2``: the method is stiffly accurate, its new state is the last stage's, so ``K2`` is
+    the derivative the step ends with, not ``f`` at the state amplified by the Newton residual; ``R[0]`` is
+    ``kstate[0]``), ``last`` the last row written (on status 1 and 2 the diverged state at t_stop; on status 3 the
+    last sample reached), ``newton`` the Newton iterations of the accepted and failed stages (one right-hand side
+    each), ``halved`` the steps halved. No allocation per step: the stages, the Newton iterations and the Jacobians
+    work in arrays allocated once per call.
 
-    ``LU``, ``piv``, ``lu_state`` (2,: its step and the steps taken since its Jacobian; updated in place): the
-    iteration matrix a previous call left (an empty ``LU`` to start afresh), so that consecutive calls over
-    consecutive samples reuse it. The matrix ``I - gamma h J`` is reused while the step differs from the one it
-    was built for by at most :data:`REUSE_STEP_RTOL` (a simplified Newton iteration converges with it all the
-    same; the last substep of a sample differs from the others only by the rounding of ``t``).
+    ``chunk_ends`` (increasing sample indices, the last ``n_out - 1``): the step, when halved, grows back towards the
+    nominal one by doubling, and restarts at the nominal step after each of these samples (the integrator's chunks
+    of samples between progress reports: one call over several chunks gives the results of one call per chunk).
 
-    ``kstate`` (3, n) and ``lu_state[2:5]`` carry the stages across calls (updated in place): ``kstate[0]`` the
+    ``LU``, ``piv``, ``Jq`` (n_dof, n_dof), (n_dof,), (n_dof, n_dof) and ``lu_state`` (6,: its step, the steps
+    taken since its Jacobian, ..., ``lu_state[5]`` 1 when ``LU`` holds a matrix): the reduced iteration matrix
+    (:func:`_iteration_matrix_into`) a previous call left, updated in place, so that consecutive calls over
+    consecutive samples reuse it. The matrix is reused while the step differs from the one it was built for by at
+    most :data:`REUSE_STEP_RTOL` (a simplified Newton iteration converges with it all the same; the last substep of
+    a sample differs from the others only by the rounding of ``t``).
+
+    ``kstate`` (2, n) and ``lu_state[2:5]`` carry the stages across calls (updated in place): ``kstate[0]`` the
     derivative at ``y0`` (the previous call's last ``K2``; ``f(t, y0)`` when ``lu_state[2]`` is 0), ``kstate[1]``
     the last step's first stage, ``lu_state[3]`` that step's size, ``lu_state[4]`` the last Newton rate estimate.
     ``predictor``: 0 each stage starts from the last stage derivative (``K2`` for stage 1, ``K1`` for stage 2);
@@ -198,26 +238,42 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     ``n_sub`` nominal steps per output interval. A step whose Newton iteration fails even with a fresh
     Jacobian is halved (down to 2^-MAX_HALVINGS of the nominal step; the kinks of the dead zones need this)
     and grows back by doubling. status 0 ok, 1 non-finite state, 2 runaway (|q| above ``limit_q``),
-    3 Newton failed at the smallest step; on status 1 and 2 the last row of Y is the diverged state at t_stop.
+    3 Newton failed at the smallest step.
     ``scale`` (n,): typical magnitudes (floor of the error weights).
     """
     n = y0.size
-    n_dof = n // 2
+    m = n // 2
     n_out = t_out.size
-    Y = np.empty((n_out, n))
-    R = np.empty((n_out, n))
-    Y[0] = y0
+    # the work arrays of every step (allocated once per call)
+    work = (np.empty(m), np.empty(p.n_plates), np.empty(p.n_plates), np.empty((1 + 2 * p.n_plates, 2)),
+            np.empty(p.n_plates), np.empty((p.n_plates, 3)), np.empty(6))
+    Jv = np.empty((m, m))
+    ys = np.empty(n)
+    yp = np.empty(n)
+    a = np.empty(m)
+    a1 = np.empty(m)
+    r1 = np.empty(m)
+    r2 = np.empty(m)
+    dv = np.empty(m)
+    base = np.empty(n)
+    K1 = np.empty(n)
+    K1_prev = np.empty(n)
+    K1s = np.empty(n)
+    K2 = np.empty(n)
+    wscale = np.empty(n)
     y = y0.copy()
+    for i in range(n):
+        Y[0, i] = y0[i]
     g = 1.0 - math.sqrt(0.5)
     t = t_out[0]
     h_nom = (t_out[1] - t_out[0]) / n_sub if n_out > 1 else 0.0
     hh = h_nom
-    if LU.shape[0] == n:
+    if lu_state[5] > 0.0:
         h_lu = lu_state[0]
         since_jac = int(lu_state[1])
         jac_evals = 0
     else:
-        LU, piv = _iteration_matrix(t, y, p, g * hh, scale)
+        _iteration_matrix_into(t, y, p, g * hh, scale, LU, piv, Jq, Jv, a, a1, yp, work)
         h_lu = hh
         since_jac = 0
         jac_evals = 1
@@ -226,17 +282,24 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     halved = 0
     have_prev = lu_state[2] > 0.0
     if have_prev:
-        K1 = kstate[0].copy()
-        K1_prev = kstate[1].copy()
+        for i in range(n):
+            K1[i] = kstate[0, i]
+            K1_prev[i] = kstate[1, i]
         h_prev = lu_state[3]
     else:
-        K1 = model.rhs(t, y, p)
-        K1_prev = K1.copy()
+        for i in range(m):
+            K1[i] = y[m + i]
+        model.acceleration_into(t, y[:m], y[m:], p, a, work)
+        for i in range(m):
+            K1[m + i] = a[i]
+        for i in range(n):
+            K1_prev[i] = K1[i]
         h_prev = 0.0
     eta = (lu_state[4] if have_prev else 1.0) if kappa > 0.0 else -1.0
     tol = kappa if kappa > 0.0 else 1.0
-    R[0] = K1
-    wscale = np.empty(n)
+    for i in range(n):
+        R[0, i] = K1[i]
+    chunk = 0
     for k in range(1, n_out):
         t_end = t_out[k]
         h_nom = (t_out[k] - t_out[k - 1]) / n_sub
@@ -250,24 +313,34 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
             ok = False
             for attempt in range(2):
                 if since_jac >= jac_every or attempt == 1 or abs(h - h_lu) > REUSE_STEP_RTOL * h_nom:
-                    LU, piv = _iteration_matrix(t, y, p, g * h, scale)
+                    _iteration_matrix_into(t, y, p, g * h, scale, LU, piv, Jq, Jv, a, a1, yp, work)
                     h_lu = h
                     since_jac = 0
                     jac_evals += 1
                 if predictor >= 1 and h_prev > 0.0 and attempt == 0:
-                    K1g = K1 + (K1 - K1_prev) * (g * h / ((1.0 - g) * h_prev))
+                    c = g * h / ((1.0 - g) * h_prev)
+                    for i in range(n):
+                        K1s[i] = K1[i] + (K1[i] - K1_prev[i]) * c
                 else:
-                    K1g = K1
-                K1s, it1, c1, eta1 = _stage(t + g * h, y, y, K1g, g * h, LU, piv, p, wscale, tol, max_newton, eta)
+                    for i in range(n):
+                        K1s[i] = K1[i]
+                it1, c1, eta1 = _stage(t + g * h, y, K1s, g * h, LU, piv, Jq, p, wscale, tol, max_newton, eta,
+                                       ys, a, r1, r2, dv, work)
                 newton += it1
                 if not c1:
                     continue
-                base = y + h * (1.0 - g) * K1s
+                c = h * (1.0 - g)
+                for i in range(n):
+                    base[i] = y[i] + c * K1s[i]
                 if predictor >= 2 and attempt == 0:
-                    K2g = K1s + (K1s - K1) * ((1.0 - g) / g)
+                    c = (1.0 - g) / g
+                    for i in range(n):
+                        K2[i] = K1s[i] + (K1s[i] - K1[i]) * c
                 else:
-                    K2g = K1s
-                K2, it2, c2, eta2 = _stage(t + h, y, base, K2g, g * h, LU, piv, p, wscale, tol, max_newton, eta1)
+                    for i in range(n):
+                        K2[i] = K1s[i]
+                it2, c2, eta2 = _stage(t + h, base, K2, g * h, LU, piv, Jq, p, wscale, tol, max_newton, eta1,
+                                       ys, a, r1, r2, dv, work)
                 newton += it2
                 if not c2:
                     continue
@@ -281,40 +354,53 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
                 halved += 1
                 h_prev = 0.0  # no extrapolation across a failed step
                 if hh < h_nom / 2.0**MAX_HALVINGS:
-                    return Y[:k], R[:k], 3, t, steps, jac_evals, newton, halved, LU, piv
+                    return 3, t, k - 1, steps, jac_evals, newton, halved
                 continue
-            y = base + h * g * K2
-            K1_prev = K1s
+            c = h * g
+            for i in range(n):
+                y[i] = base[i] + c * K2[i]
+                K1_prev[i] = K1s[i]
+                K1[i] = K2[i]
             h_prev = h
-            K1 = K2
             t += h
             steps += 1
             since_jac += 1
             if hh < h_nom:
                 hh = min(2.0 * hh, h_nom)
+            diverged = 0
             for i in range(n):
                 if not math.isfinite(y[i]):
-                    Y[k] = y  # the diverged state, so that the message names where it went
-                    R[k] = K1
-                    return Y[: k + 1], R[: k + 1], 1, t, steps, jac_evals, newton, halved, LU, piv
-            for i in range(n_dof):
-                if abs(y[i]) > limit_q[i]:
-                    Y[k] = y  # the diverged state, so that the message names where it went
-                    R[k] = K1
-                    return Y[: k + 1], R[: k + 1], 2, t, steps, jac_evals, newton, halved, LU, piv
+                    diverged = 1
+                    break
+            if diverged == 0:
+                for i in range(m):
+                    if abs(y[i]) > limit_q[i]:
+                        diverged = 2
+                        break
+            if diverged != 0:
+                for i in range(n):  # the diverged state, so that the message names where it went
+                    Y[k, i] = y[i]
+                    R[k, i] = K1[i]
+                return diverged, t, k, steps, jac_evals, newton, halved
         t = t_end
-        Y[k] = y
-        R[k] = K1
+        for i in range(n):
+            Y[k, i] = y[i]
+            R[k, i] = K1[i]
         if elements.shape[1] > 0:
-            _sample_elements(t, y, p, elements[k])
+            _sample_elements(t, y, p, elements[k], work)
+        if chunk < chunk_ends.size and k == chunk_ends[chunk]:
+            chunk += 1
+            hh = math.inf  # each chunk starts at the nominal step (the results of one call per chunk)
     lu_state[0] = h_lu
     lu_state[1] = since_jac
     lu_state[2] = 1.0
     lu_state[3] = h_prev
     lu_state[4] = max(eta, 0.0)
-    kstate[0] = K1
-    kstate[1] = K1_prev
-    return Y, R, 0, t, steps, jac_evals, newton, halved, LU, piv
+    lu_state[5] = 1.0
+    for i in range(n):
+        kstate[0, i] = K1[i]
+        kstate[1, i] = K1_prev[i]
+    return 0, t, n_out - 1, steps, jac_evals, newton, halved
 
 
 class SDIRK(Integrator):
@@ -341,35 +427,37 @@ class SDIRK(Integrator):
         if substeps < 1:
             raise DesignError(f"substeps: {substeps} is not allowed; must be an integer >= 1")
         n = y0.size
+        m = n // 2
         chunks = np.array_split(np.arange(t_out.size), min(200, max(1, t_out.size // 50)))
+        ends = [int(idx[-1]) for idx in chunks if idx[-1] >= 1]  # the samples after which the step restarts
         Y = np.empty((t_out.size, n))
         R = np.empty((t_out.size, n))
         Y[0] = y0
-        y = y0
         steps = jac_evals = newton = halved = 0
-        LU, piv, lu_state = np.empty((0, 0)), np.empty(0, dtype=np.int64), np.zeros(5)
+        LU, piv, Jq, lu_state = np.empty((m, m)), np.empty(m, dtype=np.int64), np.empty((m, m)), np.zeros(6)
         kstate = np.zeros((2, n))
         E = np.empty((t_out.size, element_columns(p.n_plates) if self.sample_elements else 0))
-        for idx in chunks:
-            lo = max(idx[0] - 1, 0)
-            seg = t_out[lo : idx[-1] + 1]
-            if seg.size < 2:
-                continue
-            Ys, Rs, status, t_stop, s, je, ne, ha, LU, piv = sdirk_integrate(
-                y, seg, substeps, p, scale, rtol, max_newton, jac_every, limits, LU, piv, lu_state, kstate,
-                int(self.predictor), float(self.newton_kappa), E[lo : idx[-1] + 1]
-            )
+        # one call over every chunk when nothing reports progress (the same results: the step restarts at each
+        # chunk's end all the same), else one call per chunk
+        spans = [(0, ends[-1], np.array(ends, dtype=np.int64))] if advance is None and ends else [
+            (lo, hi, np.array([hi - lo], dtype=np.int64)) for lo, hi in zip([0] + ends[:-1], ends, strict=True)]
+        if not ends:  # a single sample: its derivative, for the caller's acceleration
+            R[0] = rhs_compiled(t_out[0], y0, p)
+        for lo, hi, chunk_ends in spans:
+            if advance is None:
+                chunk_ends = chunk_ends - lo
+            status, t_stop, last, s, je, ne, ha = sdirk_integrate(
+                Y[lo].copy(), t_out[lo : hi + 1], substeps, p, scale, rtol, max_newton, jac_every, limits, LU, piv,
+                Jq, lu_state, kstate, int(self.predictor), float(self.newton_kappa), Y[lo : hi + 1], R[lo : hi + 1],
+                E[lo : hi + 1], chunk_ends)
             steps += s
             jac_evals += je
             newton += ne
             halved += ha
             if status != 0:
-                check_divergence(status, t_stop, Ys[-1] if len(Ys) else y, p, limits)
-            Y[lo : idx[-1] + 1] = Ys
-            R[lo : idx[-1] + 1] = Rs  # Rs[0] is the previous call's last K2 (kstate), the same row
-            y = Ys[-1].copy()
+                check_divergence(status, t_stop, Y[lo + last], p, limits)
             if advance is not None:
-                advance(seg[-1] - seg[0])
+                advance(t_out[hi] - t_out[lo])
         return Y, {"steps": steps, "jacobians": jac_evals, "newton_iterations": newton, "halved_steps": halved,
                    "substeps": substeps, "rtol": rtol, "predictor": int(self.predictor),
                    "newton_kappa": float(self.newton_kappa), "rates": R,
