@@ -90,14 +90,13 @@ def _lu_solve_into(LU, piv, b, x):
 
 
 @numba.njit(cache=True)
-def _iteration_matrix_into(t, y, p, gh, scale, LU, piv, Jq, Jv, a0, a1, yp, work):
-    """The reduced iteration matrix ``I - gh Jv - gh^2 Jq`` (n_dof, n_dof) factored into ``LU``, ``piv``, with ``Jq``
-    = d acc / d q and ``Jv`` = d acc / d v at ``(t, y)`` (:func:`lumped.compiled.acceleration_jacobian_into`;
-    ``Jq`` is kept for the right-hand sides of :func:`_stage`). For ``y = (q, v)`` the Jacobian of the right-hand
-    side is ``J = [[0, I], [Jq, Jv]]``, and ``(I - gh J) (dq, dv) = (r1, r2)`` is, eliminating ``dq = r1 + gh dv``,
-    ``(I - gh Jv - gh^2 Jq) dv = r2 + gh Jq r1``: an n_dof system in place of the 2 n_dof one (4x fewer operations
-    per solve, 8x fewer per factorisation), the same Newton iterates."""
-    acceleration_jacobian_into(t, y, p, scale, Jq, Jv, a0, a1, yp, work)
+def _reduced_matrix_into(Jq, Jv, gh, LU, piv):
+    """The reduced iteration matrix ``I - gh Jv - gh^2 Jq`` (n_dof, n_dof) factored into ``LU``, ``piv``
+    (:func:`_lu_factor_into`). For ``y = (q, v)`` the Jacobian of the right-hand side is ``J = [[0, I], [Jq,
+    Jv]]`` (``Jq`` = d acc / d q, ``Jv`` = d acc / d v), and ``(I - gh J) (dq, dv) = (r1, r2)`` is, eliminating
+    ``dq = r1 + gh dv``, ``(I - gh Jv - gh^2 Jq) dv = r2 + gh Jq r1`` (:func:`_reduced_solve_into`): an n_dof
+    system in place of the 2 n_dof one (4x fewer operations per solve, 8x fewer per factorisation), the same
+    Newton iterates."""
     m = Jq.shape[0]
     gh2 = gh * gh
     for i in range(m):
@@ -108,12 +107,36 @@ def _iteration_matrix_into(t, y, p, gh, scale, LU, piv, Jq, Jv, a0, a1, yp, work
 
 
 @numba.njit(cache=True, inline="always")
-def _stage(t, base, K, gh, LU, piv, Jq, p, wscale, tol, max_newton, eta, ys, a, r1, r2, dv, work):
+def _reduced_solve_into(LU, piv, Jq, gh, r1, r2, b, dq, dv):
+    """The solution ``(dq, dv)`` of ``(I - gh J) (dq, dv) = (r1, r2)`` from :func:`_reduced_matrix_into`'s factors
+    (``Jq`` the block it was built with; ``b`` (n_dof,) scratch)."""
+    m = r1.size
+    for i in range(m):
+        s = 0.0
+        for k in range(m):
+            s += Jq[i, k] * r1[k]
+        b[i] = r2[i] + gh * s
+    _lu_solve_into(LU, piv, b, dv)
+    for i in range(m):
+        dq[i] = r1[i] + gh * dv[i]
+
+
+@numba.njit(cache=True)
+def _iteration_matrix_into(t, y, p, gh, scale, LU, piv, Jq, Jv, a0, a1, yp, work):
+    """:func:`_reduced_matrix_into` with ``Jq``, ``Jv`` the acceleration's finite-difference Jacobian at ``(t, y)``
+    (:func:`lumped.compiled.acceleration_jacobian_into`, into ``Jq`` and ``Jv``; ``Jq`` is kept for
+    :func:`_reduced_solve_into`; ``a0``, ``a1``, ``yp``, ``work`` its scratch)."""
+    acceleration_jacobian_into(t, y, p, scale, Jq, Jv, a0, a1, yp, work)
+    _reduced_matrix_into(Jq, Jv, gh, LU, piv)
+
+
+@numba.njit(cache=True, inline="always")
+def _stage(t, base, K, gh, LU, piv, Jq, p, wscale, tol, max_newton, eta, ys, a, r1, r2, b, dq, dv, work):
     """Solve K = f(t, base + gh K) by simplified Newton, ``K`` (2 n_dof,) the starting value, updated in place;
     returns (iterations, converged, eta). The linear system of each iteration, ``(I - gh J) dK = -G`` with
     ``G = K - f(t, base + gh K)``, is solved reduced to n_dof unknowns (:func:`_iteration_matrix_into`: ``-G =
-    (r1, r2)``, ``dv`` from the factors, ``dq = r1 + gh dv``). Scratch: ``ys`` (2 n_dof,), ``a``, ``r1``, ``r2``,
-    ``dv`` (n_dof,), ``work`` (:func:`lumped.model.evaluate_into`'s).
+    (r1, r2)``, :func:`_reduced_solve_into`). Scratch: ``ys`` (2 n_dof,), ``a``, ``r1``, ``r2``, ``b``, ``dq``, ``dv``
+    (n_dof,), ``work`` (:func:`lumped.model.evaluate_into`'s).
 
     ``eta`` < 0: the displacement test (accept when the last update ``|gh dK|`` is below ``tol`` in the error
     weights ``wscale``). ``eta`` >= 0: Hairer and Wanner's rate-based test (Solving ODEs II, IV.8, (8.10)-(8.11)):
@@ -128,20 +151,15 @@ def _stage(t, base, K, gh, LU, piv, Jq, p, wscale, tol, max_newton, eta, ys, a, 
         for i in range(n):
             ys[i] = base[i] + gh * K[i]
         model.acceleration_into(t, ys[:m], ys[m:], p, a, work)
-        for i in range(m):
+        for i in range(m):  # -G = f(t, ys) - K
             r1[i] = ys[m + i] - K[i]
-        for i in range(m):
-            s = 0.0
-            for k in range(m):
-                s += Jq[i, k] * r1[k]
-            r2[i] = (a[i] - K[m + i]) + gh * s
-        _lu_solve_into(LU, piv, r2, dv)
+            r2[i] = a[i] - K[m + i]
+        _reduced_solve_into(LU, piv, Jq, gh, r1, r2, b, dq, dv)
         err = 0.0
         for i in range(m):
-            dq = r1[i] + gh * dv[i]
-            K[i] += dq
+            K[i] += dq[i]
             K[m + i] += dv[i]
-            e = abs(gh * dq) / wscale[i]
+            e = abs(gh * dq[i]) / wscale[i]
             if e > err:
                 err = e
             e = abs(gh * dv[i]) / wscale[m + i]
@@ -254,6 +272,8 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
     a1 = np.empty(m)
     r1 = np.empty(m)
     r2 = np.empty(m)
+    b = np.empty(m)
+    dq = np.empty(m)
     dv = np.empty(m)
     base = np.empty(n)
     K1 = np.empty(n)
@@ -325,7 +345,7 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
                     for i in range(n):
                         K1s[i] = K1[i]
                 it1, c1, eta1 = _stage(t + g * h, y, K1s, g * h, LU, piv, Jq, p, wscale, tol, max_newton, eta,
-                                       ys, a, r1, r2, dv, work)
+                                       ys, a, r1, r2, b, dq, dv, work)
                 newton += it1
                 if not c1:
                     continue
@@ -340,7 +360,7 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
                     for i in range(n):
                         K2[i] = K1s[i]
                 it2, c2, eta2 = _stage(t + h, base, K2, g * h, LU, piv, Jq, p, wscale, tol, max_newton, eta1,
-                                       ys, a, r1, r2, dv, work)
+                                       ys, a, r1, r2, b, dq, dv, work)
                 newton += it2
                 if not c2:
                     continue
