@@ -43,7 +43,9 @@ without bringing them closer to a refined run (docs/benchmarks.md, "The judged l
 
 @numba.njit(cache=True)
 def _lu_factor_into(LU, piv):
-    """LU factorisation with partial pivoting of the matrix in ``LU``, in place; the row order into ``piv``."""
+    """LU factorisation with partial pivoting of the matrix in ``LU``, in place; the row order into ``piv``. The
+    diagonal of ``U`` is stored as its reciprocals (:func:`_lu_solve_into` multiplies by them: no division on the
+    back substitution's chain)."""
     n = LU.shape[0]
     for k in range(n):
         piv[k] = k
@@ -69,6 +71,8 @@ def _lu_factor_into(LU, piv):
             if f != 0.0:
                 for j in range(k + 1, n):
                     LU[i, j] -= f * LU[k, j]
+    for k in range(n):
+        LU[k, k] = 1.0 / LU[k, k]
 
 
 @numba.njit(cache=True)
@@ -86,7 +90,7 @@ def _lu_solve_into(LU, piv, b, x):
         s = x[i]
         for j in range(i + 1, n):
             s -= LU[i, j] * x[j]
-        x[i] = s / LU[i, i]
+        x[i] = s * LU[i, i]
 
 
 @numba.njit(cache=True)
@@ -139,11 +143,11 @@ def _stage(t, base, K, gh, LU, piv, Jq, p, wscale, tol, max_newton, eta, ys, a, 
     (n_dof,), ``work`` (:func:`lumped.model.evaluate_into`'s).
 
     ``eta`` < 0: the displacement test (accept when the last update ``|gh dK|`` is below ``tol`` in the error
-    weights ``wscale``). ``eta`` >= 0: Hairer and Wanner's rate-based test (Solving ODEs II, IV.8, (8.10)-(8.11)):
-    the error of the iterate is estimated as ``eta |gh dK|`` with ``eta = theta / (1 - theta)``, ``theta`` the
-    contraction rate of the last two updates (the first update uses the previous stage's ``eta``, raised to 0.8
-    and floored at the rounding level, as in RADAU5); accept when that estimate is below ``tol``; a rate >= 1 fails
-    the stage. The returned ``eta`` is the stage's last (for the next stage)."""
+    weights, ``wscale`` their reciprocals). ``eta`` >= 0: Hairer and Wanner's rate-based test (Solving ODEs II, IV.8,
+    (8.10)-(8.11)): the error of the iterate is estimated as ``eta |gh dK|`` with ``eta = theta / (1 - theta)``,
+    ``theta`` the contraction rate of the last two updates (the first update uses the previous stage's ``eta``,
+    raised to 0.8 and floored at the rounding level, as in RADAU5); accept when that estimate is below ``tol``; a rate
+    >= 1 fails the stage. The returned ``eta`` is the stage's last (for the next stage)."""
     n = K.size
     m = n // 2
     err_old = 0.0
@@ -159,10 +163,10 @@ def _stage(t, base, K, gh, LU, piv, Jq, p, wscale, tol, max_newton, eta, ys, a, 
         for i in range(m):
             K[i] += dq[i]
             K[m + i] += dv[i]
-            e = abs(gh * dq[i]) / wscale[i]
+            e = abs(gh * dq[i]) * wscale[i]
             if e > err:
                 err = e
-            e = abs(gh * dv[i]) / wscale[m + i]
+            e = abs(gh * dv[i]) * wscale[m + i]
             if e > err:
                 err = e
         if eta < 0.0:
@@ -329,7 +333,7 @@ def sdirk_integrate(y0, t_out, n_sub, p, scale, rtol, max_newton, jac_every, lim
             if t_end - t - h < 1e-6 * h_nom:
                 h = t_end - t
             for i in range(n):
-                wscale[i] = rtol * max(abs(y[i]), scale[i])
+                wscale[i] = 1.0 / (rtol * max(abs(y[i]), scale[i]))  # the error weights' reciprocals
             ok = False
             for attempt in range(2):
                 if since_jac >= jac_every or attempt == 1 or abs(h - h_lu) > REUSE_STEP_RTOL * h_nom:
