@@ -90,3 +90,21 @@ def test_sdirk_reproduces_the_linear_models_closed_form(design):
         errors.append(np.abs(Y - exact)[:, : n // 2].max() / peak)
     assert 3.8 < errors[0] / errors[1] < 4.2
     assert errors[0] < 1e-4
+
+
+def test_one_call_over_all_chunks_equals_one_call_per_chunk(design):
+    """Without a progress bar the integrator makes one compiled call over all its chunks of samples, with one a call
+    per chunk (the bar advances between them): the same results to the last bit, the iteration matrix and the stages
+    carried across the calls, with steps halved and grown back inside the run (a 5 um plate-bearing clearance: its
+    dead zone's kinks; 43 halvings in 24 chunks, so not necessarily one at a chunk's end, where the step restarts)."""
+    case = design.case("paper").with_changes(duration_s=0.06, ramp_time_s=0.02)
+    p = model.build_params(design, case, stiffness_model="harmonic")._replace(clr_pb=5e-6)
+    t = np.arange(1201) / 20_000.0
+    Y1, info1 = solve.integrate(p, t, method="sdirk")
+    Y2, info2 = solve.integrate(p, t, method="sdirk", progress=True)
+    assert info1["halved_steps"] > 0
+    np.testing.assert_array_equal(Y1, Y2)
+    np.testing.assert_array_equal(info1["rates"], info2["rates"])
+    np.testing.assert_array_equal(info1["elements"][1:], info2["elements"][1:])
+    assert {k: info1[k] for k in ("steps", "jacobians", "newton_iterations", "halved_steps")} == {
+        k: info2[k] for k in ("steps", "jacobians", "newton_iterations", "halved_steps")}
