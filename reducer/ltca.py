@@ -983,7 +983,8 @@ FE_KEEP_ROWS = 8
 """Rows of the kept state of :func:`kept_mesh_forces_fe_into` per contact: mirrored position, carries (0/1), load,
 the row pivot of the kept Newton matrix's factorisation, the load's slope in the approach and in the closing speed,
 the closing speed, the contact's key (W tooth, plate tooth, side, kind); the last column of row 1 holds the count
-of the kept contacts plus one (0: none kept yet)."""
+of the kept contacts plus one (0: none kept yet), that of row 0 whether the kept Newton matrix is factorised yet
+(:func:`_kept_newton_matrix`)."""
 
 
 @register_jitable
@@ -1005,7 +1006,8 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
     the top of ``table``, per contact in ``keep`` (FE_KEEP_ROWS, n) its mirrored position, whether it carries (the
     smallest gap of its flank), its load, a row pivot, the load's slopes in the approach and the closing speed, the
     closing speed and the contact's key; their coupling in ``keep_K`` (n, n) and the Newton matrix ``I + S K`` at
-    the solution (``S`` the loads' slopes in their approach) factorised in ``keep_LU`` (n, n). Returns their number.
+    the solution (``S`` the loads' slopes in their approach) factorised in ``keep_LU`` (n, n) by the first table call
+    that needs it (:func:`_kept_newton_matrix`). Returns their number.
     Newton's method starts from the loads kept by the last call for the contacts found again (by key; a new contact
     from its uncoupled load, all of them when ``keep[1, n - 1]``, the count of the last call's contacts plus one,
     is 0): the same solution to the method's tolerance (1e-12 of the loads) as :func:`mesh_forces_fe_into`'s."""
@@ -1047,15 +1049,31 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
         # dF/dv of the law at the solution: Phi beta / delta where it carries (slope > 0), else 0
         keep[5, c] = 0.0
         if slope[c] != 0.0 and delta > 0.0:
-            fc, _ = pair_law_load(law, vec[0, c], delta)
+            fc, _ = _fe_law_at(law, vec[0], vec[6:], c, delta)  # pair_law_load bit for bit, from the solve's line
             keep[5, c] = fc * beta / delta
         keep[6, c] = closing[c]
         keep[7, c] = float(fe_contact_key(table, c))
         for d in range(m):
             keep_K[c, d] = K[c, d]
-            keep_LU[c, d] = slope[c] * K[c, d] + (1.0 if d == c else 0.0)
-    _lu_into(keep_LU, m, keep[3])
+    # the Newton matrix I + S K is factorised by the first table call that needs it (_kept_newton_matrix): most full
+    # calls are followed by another full call
+    keep[0, keep.shape[1] - 1] = 0.0
     return m
+
+
+@register_jitable(_nrt=False)
+def _kept_newton_matrix(keep, keep_K, keep_LU, m):
+    """The kept Newton matrix ``I + S K`` of :func:`kept_mesh_forces_fe_into`'s ``m`` contacts factorised in
+    ``keep_LU`` (its pivots in ``keep[3]``) from the kept coupling ``keep_K`` and slopes ``keep[4]``, once per full
+    call (``keep[0, -1]``: 1 once done): the same numbers as factorising it in the full call."""
+    last = keep.shape[1] - 1
+    if keep[0, last] > 0.0:
+        return
+    for c in range(m):
+        for d in range(m):
+            keep_LU[c, d] = keep[4, c] * keep_K[c, d] + (1.0 if d == c else 0.0)
+    _lu_into(keep_LU, m, keep[3])
+    keep[0, last] = 1.0
 
 
 @register_jitable(_nrt=False)
@@ -1128,6 +1146,7 @@ def table_mesh_forces_fe_into(law, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2
     # state: the loads solve it there to 1e-12)
     for c in range(nc):
         r[c] = keep[4, c] * (gaps[c, C_GAP] - table[c, C_GAP]) - keep[5, c] * (closing[c] - keep[6, c])
+    _kept_newton_matrix(keep, keep_K, keep_LU, nc)
     _lu_solve_into(keep_LU, nc, keep[3], r)
     for c in range(nc):
         f[c] = max(f[c] - r[c], 0.0)
