@@ -87,7 +87,7 @@ def test_compare_into_a_folder_with_the_users_files_keeps_them(tmp_path, capsys)
     (["ltca", "--positions", "8"], ("ltca.json",)),
     (["sweep", "--rpm", "360", "--torque", "1100", "--solvers", "lumped", "--duration", "0.3", "--workers", "1"],
      ("sweep.json", "sweep.csv")),
-    (["montecarlo", "--samples", "1", "--seed", "1", "--vary", "planetary_bearing.radial_clearance=normal(0, 1 um)",
+    (["montecarlo", "--samples", "1", "--seed", "1", "--vary", "planetary_bearing.radial_clearance=uniform(0, 1 um)",
       "--duration", "0.3", "--workers", "1"], ("montecarlo.json", "montecarlo.csv")),
 ], ids=("ltca", "sweep", "montecarlo"))
 def test_every_writing_command_keeps_the_users_files_and_refuses_a_foreign_output(argv, outputs, tmp_path, capsys):
