@@ -148,7 +148,8 @@ def integrate(
     t0 = _time.perf_counter()
     compiling = bar is not None and integrator.first_use_compiles()
     if compiling:  # the first call compiles (or loads from numba's cache): say so instead of a bar stuck at 0%
-        bar.set_description_str(f"lumped {method}: compiling the solver (first use, up to ~20 s)")
+        bar.set_description_str(f"lumped {method}: compiling the solver (first use: about a minute, more on a "
+                                "loaded machine; then cached)")
 
     def advance(dt: float) -> None:
         nonlocal compiling
