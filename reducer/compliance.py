@@ -330,19 +330,22 @@ def pair_position(pitch1, th1, dev_j, j, x1, y1, x2, y2):
 
 
 @register_jitable(_nrt=False)
-def _law_row(law, i, delta):
-    """(load, slope) of the tabulated pair law at position row ``i`` for the approach ``delta`` (m)."""
+def law_segment(law, i, delta):
+    """The piece of the tabulated law's position row ``i`` that holds the approach ``delta``: ``(lo, hi, F, s, a,
+    k)``, the load ``F + s (d - a)`` with the slope ``k`` for every ``d`` in the open interval ``(lo, hi)`` (its
+    ends excluded: there the lookup may take the other branch). :func:`_law_row` is this piece at ``delta``; the
+    involute LTCA (``reducer.ltca._fe_law_line_into``) keeps it as a line within a Newton solve."""
     ap = law.approach
     fl = law.loads
     n = fl.size
     if delta <= 0.0:
-        return 0.0, fl[0] / ap[i, 0]
+        return -np.inf, 0.0, 0.0, 0.0, 0.0, fl[0] / ap[i, 0]
     if delta <= ap[i, 0]:
         s = fl[0] / ap[i, 0]
-        return s * delta, s
+        return 0.0, ap[i, 0], 0.0, s, 0.0, s
     if delta >= ap[i, n - 1]:
         s = (fl[n - 1] - fl[n - 2]) / (ap[i, n - 1] - ap[i, n - 2])
-        return fl[n - 1] + s * (delta - ap[i, n - 1]), s
+        return ap[i, n - 1], np.inf, fl[n - 1], s, ap[i, n - 1], s
     lo, hi = 0, n - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -351,7 +354,16 @@ def _law_row(law, i, delta):
         else:
             hi = mid
     s = (fl[hi] - fl[lo]) / (ap[i, hi] - ap[i, lo])
-    return fl[lo] + s * (delta - ap[i, lo]), s
+    return ap[i, lo], ap[i, hi], fl[lo], s, ap[i, lo], s
+
+
+@register_jitable(_nrt=False)
+def _law_row(law, i, delta):
+    """(load, slope) of the tabulated pair law at position row ``i`` for the approach ``delta`` (m): its piece
+    (:func:`law_segment`) at ``delta``. Below the first tabulated load the piece is ``0 + s (delta - 0)``, which is
+    ``s delta`` bit for bit (and 0 for ``delta <= 0``)."""
+    lo, hi, f, s, a, k = law_segment(law, i, delta)
+    return f + s * (delta - a), k
 
 
 @register_jitable(_nrt=False)

@@ -39,6 +39,7 @@ from reducer.compliance import (
     COMPLIANCE_MODELS,
     FEPairLaw,
     PairCompliance,
+    law_segment,
     pair_compliance,
     pair_compliance_model,
     pair_law_load,
@@ -1195,39 +1196,11 @@ def _fe_newton(law, q, K, table, closing, beta, ok, m, f):
 
 
 @register_jitable(_nrt=False)
-def _fe_law_segment(law, i, delta):
-    """The piece of the tabulated law's position row ``i`` (``reducer.compliance._law_row``) that holds the approach
-    ``delta``: ``(lo, hi, F, s, a, k)``, the load ``F + s (d - a)`` with the slope ``k`` reported for every ``d`` in
-    the open interval ``(lo, hi)`` (its ends excluded: there ``_law_row`` may take the other branch), the same
-    branch and arithmetic as ``_law_row``: the same bits."""
-    ap = law.approach
-    fl = law.loads
-    n = fl.size
-    if delta <= 0.0:
-        return -np.inf, 0.0, 0.0, 0.0, 0.0, fl[0] / ap[i, 0]
-    if delta <= ap[i, 0]:
-        s = fl[0] / ap[i, 0]
-        return 0.0, ap[i, 0], 0.0, s, 0.0, s
-    if delta >= ap[i, n - 1]:
-        s = (fl[n - 1] - fl[n - 2]) / (ap[i, n - 1] - ap[i, n - 2])
-        return ap[i, n - 1], np.inf, fl[n - 1], s, ap[i, n - 1], s
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ap[i, mid] <= delta:
-            lo = mid
-        else:
-            hi = mid
-    s = (fl[hi] - fl[lo]) / (ap[i, hi] - ap[i, lo])
-    return ap[i, lo], ap[i, hi], fl[lo], s, ap[i, lo], s
-
-
-@register_jitable(_nrt=False)
 def _fe_law_line_into(law, qc, delta, L, c):
     """:func:`reducer.compliance.pair_law_load` ``(law, qc, delta)`` (the same load and slope, bit for bit), keeping
     in column ``c`` of ``L`` (FE_LINE_ROWS, n) the law as a line around ``delta`` (:func:`_fe_law_at` then gives the
     law at another approach in that line's interval without the position lookup and the binary searches): the
-    interval, the weight between the two position rows and each row's piece (:func:`_fe_law_segment`), the
+    interval, the weight between the two position rows and each row's piece (:func:`law_segment`), the
     slope."""
     n_p = law.approach.shape[0]
     x = (qc - law.q0) / law.dq
@@ -1239,8 +1212,8 @@ def _fe_law_line_into(law, qc, delta, L, c):
         i0 = int(math.floor(x))
         i1 = i0 + 1
         w = x - i0
-    lo0, hi0, f0, s0, a0, k0 = _fe_law_segment(law, i0, delta)
-    lo1, hi1, f1, s1, a1, k1 = _fe_law_segment(law, i1, delta)
+    lo0, hi0, f0, s0, a0, k0 = law_segment(law, i0, delta)
+    lo1, hi1, f1, s1, a1, k1 = law_segment(law, i1, delta)
     L[0, c] = max(lo0, lo1)
     L[1, c] = min(hi0, hi1)
     L[2, c], L[3, c], L[4, c], L[5, c], L[6, c], L[7, c], L[8, c] = w, f0, s0, a0, f1, s1, a1

@@ -254,3 +254,44 @@ def test_newton_law_lines_are_the_law_bit_for_bit():
         lookups(law, qs, second, want)
         np.testing.assert_array_equal(got, np.broadcast_to(want[:, None], got.shape))
         assert np.count_nonzero(want[..., 0] > 0) > 0.7 * want[..., 0].size
+
+
+def _law_row_by_hand(law, i, delta):
+    """The tabulated law at position row ``i``, written out branch by branch: 0 for no approach, the secant through
+    the origin below the first tabulated load, the last segment's line beyond the last, else the segment that holds
+    ``delta`` (found by a linear scan)."""
+    ap, fl = law.approach[i], law.loads
+    if delta <= 0.0:
+        return 0.0, fl[0] / ap[0]
+    if delta <= ap[0]:
+        s = fl[0] / ap[0]
+        return s * delta, s
+    if delta >= ap[-1]:
+        s = (fl[-1] - fl[-2]) / (ap[-1] - ap[-2])
+        return fl[-1] + s * (delta - ap[-1]), s
+    lo = max(k for k in range(fl.size) if ap[k] <= delta)
+    s = (fl[lo + 1] - fl[lo]) / (ap[lo + 1] - ap[lo])
+    return fl[lo] + s * (delta - ap[lo]), s
+
+
+def test_law_row_is_the_tabulated_piecewise_line_bit_for_bit():
+    """reducer.compliance._law_row (the law's piece, reducer.compliance.law_segment, evaluated at the approach) is
+    the branch-by-branch piecewise line of the table, bit for bit: approaches negative, zero, below, on and
+    between the tabulated ones and beyond the last."""
+    from numba import njit
+
+    from reducer.fe_law_tables import packaged_fe_pair_law
+
+    @njit
+    def rows(law, i, ds, out):
+        for c in range(ds.size):
+            out[c, 0], out[c, 1] = cp._law_row(law, i, ds[c])
+
+    for law in (_law(coupling=2e-10, curvature=0.3), packaged_fe_pair_law(load_design())):
+        for i in (0, 3, law.approach.shape[0] - 1):
+            row = law.approach[i]
+            ds = np.concatenate([[-1e-6, 0.0, 0.3 * row[0]], row, 0.5 * (row[1:] + row[:-1]), [1.7 * row[-1]]])
+            got = np.empty((ds.size, 2))
+            rows(law, i, ds, got)
+            want = np.array([_law_row_by_hand(law, i, d) for d in ds])
+            np.testing.assert_array_equal(got, want)
