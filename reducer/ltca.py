@@ -896,8 +896,9 @@ def mesh_forces_fe(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2,
 FE_MAX_CLOSED = 64
 """Closed contacts of one plate that :func:`fe_scratch`'s default holds (the shipped designs close 3-8 at 2.7x their
 load; more is refused, never truncated)."""
-FE_LINE_ROWS = 10
-"""Rows per contact of the Newton solve's law lines (:func:`_fe_law_line_into`)."""
+FE_LINE_ROWS = 12
+"""Rows per contact of the Newton solve's law lines (:func:`_fe_law_line_into`): the line's approach interval, the
+weight between the two position rows, each row's piece, the slope, and the two rows."""
 FE_SCRATCH_ROWS = 6 + FE_LINE_ROWS
 """Float rows of :func:`fe_scratch`'s vector scratch: q, p, closing, loads, residual, slope (the coupling's phase
 weights share the residual's row: they are used before it), then the Newton solve's law lines."""
@@ -980,10 +981,11 @@ def _fe_sum_into(table, m, f, out):
         out[5] += 1.0
 
 
-FE_KEEP_ROWS = 8
+FE_KEEP_ROWS = 8 + FE_LINE_ROWS
 """Rows of the kept state of :func:`kept_mesh_forces_fe_into` per contact: mirrored position, carries (0/1), load,
 the row pivot of the kept Newton matrix's factorisation, the load's slope in the approach and in the closing speed,
-the closing speed, the contact's key (W tooth, plate tooth, side, kind); the last column of row 1 holds the count
+the closing speed, the contact's key (W tooth, plate tooth, side, kind), then its law line (FE_LINE_ROWS rows,
+:func:`_fe_law_line_into`); the last column of row 1 holds the count
 of the kept contacts plus one (0: none kept yet), that of row 0 whether the kept Newton matrix is factorised yet
 (:func:`_kept_newton_matrix`)."""
 
@@ -1032,12 +1034,16 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
         closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
         key = float(fe_contact_key(table, c))
         f[c] = 0.0
+        vec[6, c], vec[7, c] = np.inf, -np.inf  # no law line
         for e in range(n_prev):
             if keep[7, e] == key:
                 f[c] = keep[2, e]
+                for row in range(FE_LINE_ROWS):
+                    vec[6 + row, c] = keep[8 + row, e]
                 break
-    # from the last call's loads (a new contact from 0), as the involute contact's step does
-    fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J, n_prev > 0)
+    # from the last call's loads and law lines (a new contact from 0, its line looked up), as the involute contact's
+    # step does
+    fe_loads_into(g, law, table, m, th1, x2 - x1, y2 - y1, beta, vec, ints, ok, K, J, n_prev > 0, True)
     _fe_sum_into(table, m, f, out)
     for c in range(m):
         keep[0, c] = vec[0, c]
@@ -1054,6 +1060,8 @@ def kept_mesh_forces_fe_into(g, law, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x
             keep[5, c] = fc * beta / delta
         keep[6, c] = closing[c]
         keep[7, c] = float(fe_contact_key(table, c))
+        for row in range(FE_LINE_ROWS):
+            keep[8 + row, c] = vec[6 + row, c]
         for d in range(m):
             keep_K[c, d] = K[c, d]
     # the Newton matrix I + S K is factorised by the first table call that needs it (_kept_newton_matrix): most full
@@ -1171,17 +1179,21 @@ def _fe_residual_into(law, q, K, table, closing, beta, ok, m, f, r):
 
 
 @register_jitable(_nrt=False)
-def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J, warm=False):
+def fe_loads_into(g, law, table, m, th1, dx, dy, beta, vec, ints, ok, K, J, warm=False, lines=False):
     """The loads of the ``m`` closed contacts at the top of ``table`` under the FE pair law with its coupling, into
     ``vec[3]`` (0 where a contact carries none), their closing speeds given in ``vec[2]``; ``(dx, dy)`` the plate's
     gear centre from W's, ``th1`` W's turn; scratch as :func:`mesh_forces_fe_into` (``m`` within it: the caller
     checks). ``warm``: Newton's method starts from the loads the caller put in ``vec[3]`` (the previous step's)
-    instead of the uncoupled ones; the solution is the same to the method's tolerance (1e-12 of the loads). The
-    per-contact law of the involute kernel and of :func:`mesh_forces_fe_into`."""
+    instead of the uncoupled ones; the solution is the same to the method's tolerance (1e-12 of the loads).
+    ``lines``: the law lines the caller put in ``vec[6:]`` (those of a call at other positions, by contact) are
+    moved to the new positions and used (:func:`_fe_law_lines_moved`: the same loads bit for bit, fewer lookups).
+    The per-contact law of the involute kernel and of :func:`mesh_forces_fe_into`."""
     q, p, closing, f, r, slope = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5]
     _fe_rows_into(g, m, table, th1, dx, dy, q, p, ok)  # positions relative to W's centre
+    if lines:
+        _fe_law_lines_moved(law, q, vec[6:], m)
     _fe_coupling_into(law, table, m, p, ok, K, ints[0], r, ints[1])
-    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm, vec[6:])
+    _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm, vec[6:], lines)
 
 
 @register_jitable
@@ -1217,10 +1229,39 @@ def _fe_law_line_into(law, qc, delta, L, c):
     L[0, c] = max(lo0, lo1)
     L[1, c] = min(hi0, hi1)
     L[2, c], L[3, c], L[4, c], L[5, c], L[6, c], L[7, c], L[8, c] = w, f0, s0, a0, f1, s1, a1
+    L[10, c], L[11, c] = i0, i1
     # one row (w = 0; the position at or beyond the table's ends): (1 - 0) f0 + 0 f1 is f0, bit for bit
     k = (1.0 - w) * k0 + w * k1
     L[9, c] = k
     return (1.0 - w) * (f0 + s0 * (delta - a0)) + w * (f1 + s1 * (delta - a1)), k
+
+
+@register_jitable(_nrt=False)
+def _fe_law_lines_moved(law, q, L, m):
+    """The law lines of ``L``'s first ``m`` columns (kept from a call at other positions) made those of the positions
+    ``q``: a line whose position lies between the same two tabulated rows keeps its pieces (they depend only on the
+    row and the approach's interval) with the weight and the slope of the new position, bit for bit those of
+    :func:`_fe_law_line_into` there (a piece's slope is the one it reports, except below zero approach, whose lines
+    are dropped); any other is dropped (looked up at its first use)."""
+    n_p = law.approach.shape[0]
+    for c in range(m):
+        if not L[0, c] < L[1, c] or L[0, c] == -np.inf:
+            L[0, c], L[1, c] = np.inf, -np.inf
+            continue
+        x = (q[c] - law.q0) / law.dq
+        if x <= 0.0:
+            i0, i1, w = 0, 0, 0.0
+        elif x >= n_p - 1:
+            i0, i1, w = n_p - 1, n_p - 1, 0.0
+        else:
+            i0 = int(math.floor(x))
+            i1 = i0 + 1
+            w = x - i0
+        if L[10, c] != i0 or L[11, c] != i1:
+            L[0, c], L[1, c] = np.inf, -np.inf
+            continue
+        L[2, c] = w
+        L[9, c] = (1.0 - w) * L[4, c] + w * L[7, c]
 
 
 @register_jitable(_nrt=False)
@@ -1237,14 +1278,15 @@ def _fe_law_at(law, q, L, c, delta):
 
 
 @register_jitable(_nrt=False)
-def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm, L):
+def _fe_newton_into(law, q, K, table, closing, beta, ok, m, f, J, r, slope, warm, L, lines=False):
     """:func:`_fe_newton` with the caller's scratch ``J`` (>= m x m), ``r``, ``slope`` and the law lines ``L``
     (FE_LINE_ROWS, >= m; :func:`_fe_law_at`: the law's loads and slopes bit for bit) (no allocation); ``warm``:
-    from the loads given in ``f`` (those of contacts that cannot carry set to 0). Not converged in 30 iterations:
-    ValueError."""
-    for c in range(m):
-        L[0, c] = np.inf  # no line yet
-        L[1, c] = -np.inf
+    from the loads given in ``f`` (those of contacts that cannot carry set to 0); ``lines``: from the lines given in
+    ``L`` (:func:`_fe_law_lines_moved`), else none. Not converged in 30 iterations: ValueError."""
+    if not lines:
+        for c in range(m):
+            L[0, c] = np.inf  # no line yet
+            L[1, c] = -np.inf
     for c in range(m):
         if warm:
             if not ok[c] or f[c] < 0.0:

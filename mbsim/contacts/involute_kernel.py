@@ -39,6 +39,7 @@ from reducer.errors import SolverError
 from reducer.gears import InternalPair
 from reducer.kinematics import plate_tooth_turn
 from reducer.ltca import (
+    FE_LINE_ROWS,
     FE_MAX_CLOSED,
     closed_contacts_first,
     contact_load,
@@ -148,10 +149,11 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
     plate the closed contacts' loads solved together with their coupling (:func:`reducer.ltca.fe_loads_into`, the
     law of :func:`reducer.ltca.mesh_forces_fe`), then applied one by one as :func:`involute_forces` applies them.
     ``vec``, ``ints``, ``ok``, ``K``, ``J``: :func:`reducer.ltca.fe_scratch` (no allocation here). ``prev_i`` (N, 1 +
-    n) int64 and ``prev_f`` (N, 2, n): each plate's closed contacts of the last call (count, keys), their loads and
-    the change of each load from the call before (0 for a contact new at the last call), from which Newton's method
-    starts (the last load plus its last change: the contacts of consecutive steps are mostly the same; a new one
-    starts at 0); a count of 0 (:meth:`InvoluteKernel.reset`) starts from the uncoupled loads."""
+    n) int64 and ``prev_f`` (N, 2 + FE_LINE_ROWS, n): each plate's closed contacts of the last call (count, keys),
+    their loads, the change of each load from the call before (0 for a contact new at the last call) and their law
+    lines (:func:`reducer.ltca.fe_loads_into`'s ``lines``: the same loads bit for bit, fewer lookups), from which
+    Newton's method starts (the last load plus its last change: the contacts of consecutive steps are mostly the
+    same; a new one starts at 0); a count of 0 (:meth:`InvoluteKernel.reset`) starts from the uncoupled loads."""
     n = plate_body.shape[0]
     ob = out_body
     for q in range(6):
@@ -209,8 +211,11 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
             ints[0, c] = key
             loads[c] = 0.0
             last[c] = -1.0  # a new contact: no last load
+            vec[6, c], vec[7, c] = np.inf, -np.inf  # and no law line
             for e in range(n_prev):
                 if prev_i[i, 1 + e] == key:
+                    for row in range(FE_LINE_ROWS):
+                        vec[6 + row, c] = prev_f[i, 2 + row, e]
                     # the start: the last load plus its last change (a line through the last two steps' loads:
                     # the start's residual falls from about 1e-3 to below 1e-6 of the loads, and one Newton step
                     # reaches the 1e-12 tolerance where two were needed; the solution is the same to it)
@@ -221,12 +226,14 @@ def involute_forces_fe(g, law, out_body, plate_body, gamma, lb, window, beta, xp
             prev_i[i, 1 + c] = ints[0, c]  # the keys, before the coupling's scratch takes ints
         for c in range(m):
             prev_f[i, 1, c] = last[c]  # parked: vec[4] is the Newton's residual
-        fe_loads_into(g, law, table, m, th1, gx - ox, gy - oy, beta, vec, ints, ok, K, J, n_prev > 0)
+        fe_loads_into(g, law, table, m, th1, gx - ox, gy - oy, beta, vec, ints, ok, K, J, n_prev > 0, True)
         prev_i[i, 0] = m
         for c in range(m):
             f_last = prev_f[i, 1, c]
             prev_f[i, 1, c] = loads[c] - f_last if f_last >= 0.0 else 0.0  # no change known for a new contact
             prev_f[i, 0, c] = loads[c]
+            for row in range(FE_LINE_ROWS):
+                prev_f[i, 2 + row, c] = vec[6 + row, c]
         for c in range(m):
             f = loads[c]
             if f <= 0.0:
@@ -354,9 +361,10 @@ class InvoluteKernel:
         # the FE law's scratch (reducer.ltca.fe_scratch; one contact's worth, unused, with the potential-energy law)
         self.n = n = design.layout.n_plates
         size = FE_MAX_CLOSED if fe_law is not None else 1
-        # + each plate's closed contacts of the last step (count and keys; loads and their last change): the law's
-        # Newton starts from their line
-        self.scratch = fe_scratch(size) + (np.zeros((n, size + 1), dtype=np.int64), np.zeros((n, 2, size)))
+        # + each plate's closed contacts of the last step (count and keys; loads, their last change and law lines):
+        # the law's Newton starts from their line
+        self.scratch = fe_scratch(size) + (np.zeros((n, size + 1), dtype=np.int64),
+                                           np.zeros((n, 2 + FE_LINE_ROWS, size)))
         self.gamma = np.array([plate_tooth_turn(design, i) for i in range(n)])
         self.lb = float(design.layout.bearing_offset_m)
         self.window = int(window)

@@ -295,3 +295,54 @@ def test_law_row_is_the_tabulated_piecewise_line_bit_for_bit():
             rows(law, i, ds, got)
             want = np.array([_law_row_by_hand(law, i, d) for d in ds])
             np.testing.assert_array_equal(got, want)
+
+
+def test_law_lines_moved_to_other_positions_are_the_law_bit_for_bit():
+    """A law line kept from a call at another position (reducer.ltca._fe_law_lines_moved: the lumped mesh keeps each
+    contact's line between its full calls) gives pair_law_load's load and slope at the new position bit for bit:
+    moves within a position interval (the line kept, its weight and slope new), across one and beyond the table's
+    ends (dropped, looked up again), lines from approaches on every piece and below zero."""
+    from numba import njit
+
+    from reducer.fe_law_tables import packaged_fe_pair_law
+
+    @njit
+    def moved(law, qa, qb, first, second, out):
+        L = np.empty((ltca.FE_LINE_ROWS, 1))
+        q = np.empty(1)
+        kept = 0
+        for a in range(qa.size):
+            for b in range(qb.size):
+                for e in range(first.size):
+                    for c in range(second.size):
+                        L[0, 0], L[1, 0] = np.inf, -np.inf
+                        q[0] = qa[a]
+                        ltca._fe_law_at(law, q, L, 0, first[e])
+                        q[0] = qb[b]
+                        ltca._fe_law_lines_moved(law, q, L, 1)
+                        if L[0, 0] < L[1, 0]:
+                            kept += 1
+                        f, s = ltca._fe_law_at(law, q, L, 0, second[c])
+                        out[a, b, e, c, 0], out[a, b, e, c, 1] = f, s
+        return kept
+
+    @njit
+    def lookups(law, qs, second, out):
+        for a in range(qs.size):
+            for c in range(second.size):
+                out[a, c, 0], out[a, c, 1] = cp.pair_law_load(law, qs[a], second[c])
+
+    for law in (_law(coupling=2e-10, curvature=0.3), packaged_fe_pair_law(load_design())):
+        n_p = law.approach.shape[0]
+        qa = law.q0 + law.dq * np.array([-1.5, 0.37, 3.2, n_p - 1.25, n_p + 2.0])
+        qb = np.concatenate([qa, qa + 0.41 * law.dq, qa + 1e-7 * law.dq, qa - 0.3 * law.dq])
+        row = law.approach[3]
+        ap = np.concatenate([[-1e-6, 0.3 * row[0]], row, 0.5 * (row[1:] + row[:-1]), [1.7 * row[-1]]])
+        second = np.concatenate([ap, ap * (1 + 1e-7)])
+        got = np.empty((qa.size, qb.size, ap.size, second.size, 2))
+        kept = moved(law, qa, qb, ap, second, got)
+        want = np.empty((qb.size, second.size, 2))
+        lookups(law, qb, second, want)
+        np.testing.assert_array_equal(got, np.broadcast_to(want[None, :, None], got.shape))
+        # the lines survive most small moves (and so save their lookups): the test exercises the kept branch
+        assert kept > 0.1 * got[..., 0].size
