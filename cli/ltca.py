@@ -256,7 +256,8 @@ def run_fe(args: argparse.Namespace) -> int:
                 law = fe_law_tables.packaged_fe_pair_law(design, options)
                 source = f"committed (models/fe_tables, key {fe_law_tables.key_of(design, options)})"
             else:
-                law = pairlaw.pair_law(fe_model(design, options=opts, progress=tables.update), progress=tables.update)
+                law = pairlaw.pair_law(fe_model(pairlaw.law_design(design), options=opts, progress=tables.update),
+                                       progress=tables.update)
                 source = "computed from the FE bodies (fe.pairlaw; cached)"
         t_law = time.perf_counter() - t0
         report = compare_report(design, torques, n_positions=positions, options=opts, progress=bar.update,

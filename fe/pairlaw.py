@@ -298,10 +298,23 @@ def law_options(options=None, *, n_phase: int = PAIR_LAW_PHASES, loads=PAIR_LAW_
             "window": [int(v) for v in window], "coupling_load_N": COUPLING_LOAD_N}
 
 
+def law_design(design):
+    """``design`` with its tooth errors removed: what the committed tables are computed from. The law is the perfect
+    teeth's compliance; the errors enter the LTCA as gaps (:mod:`reducer.tooth_contact`), and the tables' key leaves
+    them out (:data:`reducer.digest.FE_LAW_EXCLUDED`), so a design with errors reads the table of its perfect teeth
+    (docs/fe-validation.md section 4, "What the tables depend on")."""
+    import dataclasses
+
+    from reducer.design import ToothErrorSpec
+
+    return dataclasses.replace(design, tooth_errors=ToothErrorSpec(where=design.tooth_errors.where))
+
+
 def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
-    """Compute (or read from the FE cache) ``design``'s pair law with the FE's default options and write it into the
-    committed tables (``models/fe_tables`` of a source checkout, or ``root``): its ``pairlaw-<key>.npz`` and its
-    entry in ``index.json``, both atomically; nothing else there is touched. Returns the table's path."""
+    """Compute (or read from the FE cache) ``design``'s pair law with the FE's default options, its tooth errors
+    removed (:func:`law_design`), and write it into the committed tables (``models/fe_tables`` of a source checkout,
+    or ``root``): its ``pairlaw-<key>.npz`` and its entry in ``index.json``, both atomically; nothing else there is
+    touched. Returns the table's path."""
     import gmsh
     import skfem
 
@@ -311,7 +324,7 @@ def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
 
     root = writable_data_dir(ft.PACKAGE, "python -m fe pairlaw --write") if root is None else Path(root)
     opts = law_options()
-    model = fl.fe_model(design, progress=progress)
+    model = fl.fe_model(law_design(design), progress=progress)
     law = pair_law(model, progress=progress)
     key = ft.key_of(design, opts)
     path = ft.table_path(key, root)
@@ -320,9 +333,10 @@ def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
     if index.get("options") not in (None, opts):  # tables of other options stay listed under their own options
         index.setdefault("earlier_options", []).append(index["options"])
     index["options"] = opts
-    from reducer.digest import design_hash
+    from reducer.digest import design_hash, fe_law_design_hash
 
-    index["tables"][key] = {"design": design.name, "design_sha256": design_hash(design), "skfem": skfem.__version__,
+    index["tables"][key] = {"design": design.name, "design_sha256": design_hash(design),
+                            "fe_law_design_sha256": fe_law_design_hash(design), "skfem": skfem.__version__,
                             "gmsh": gmsh.__version__,
                             "fe_tables_digest": {"output_gear": model.w.digest, "plate_gear": model.plate.digest}}
     write_text_atomic(root / "index.json", json.dumps(index, indent=1, sort_keys=True) + "\n")
@@ -331,11 +345,12 @@ def write_packaged(design, *, root: Path | None = None, progress=None) -> Path:
 
 def packaged_difference(design, progress=None) -> float:
     """Largest difference between ``design``'s committed tables and the pair law the FE gives now (relative to each
-    array's largest magnitude): 0 when the committed tables are today's FE."""
+    array's largest magnitude): 0 when the committed tables are today's FE (of its perfect teeth, :func:`law_design`,
+    as they are written)."""
     from reducer import fe_law_tables as ft
 
     committed = ft.packaged_fe_pair_law(design, law_options())
-    now = pair_law(fl.fe_model(design, progress=progress), progress=progress)
+    now = pair_law(fl.fe_model(law_design(design), progress=progress), progress=progress)
     worst = 0.0
     for name in ("loads", "approach", "coupling"):
         a, b = np.asarray(getattr(committed, name)), np.asarray(getattr(now, name))

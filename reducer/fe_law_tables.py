@@ -4,13 +4,17 @@ clone or a wheel without the optional extra ``[fe]`` (scikit-fem, gmsh) evaluate
 Package data ``reducer.fe_tables`` <- ``models/fe_tables/`` (setup.py; :func:`reducer.resources.data_dir`):
 
 * ``index.json``: ``{"format", "options": the FE options the tables are made with, "tables": {key: {"design",
-  "design_sha256", "skfem", "gmsh", "fe_tables_digest"}}}``, written by the maintainers' ``python -m fe pairlaw
-  --write`` (``fe.pairlaw.write_packaged``) from the FE's defaults;
+  "design_sha256", "fe_law_design_sha256", "skfem", "gmsh", "fe_tables_digest"}}}``, written by the maintainers'
+  ``python -m fe pairlaw --write`` (``fe.pairlaw.write_packaged``) from the FE's defaults (``design_sha256``: the
+  whole design that wrote it, a record; ``fe_law_design_sha256``: the part of it in the key);
 * ``pairlaw-<key>.npz``: the arrays of :class:`reducer.compliance.FEPairLaw` and a ``meta`` entry naming the key.
 
-``key`` = :func:`reducer.digest.fe_pair_law_key` of the design and those options: a design whose numbers differ
-in any digit (another bore, another module, a pitch deviation) has no table here and is told how to compute one.
-The file name is built from the key (32 hex digits), never read from a file.
+``key`` = :func:`reducer.digest.fe_pair_law_key` of the design and those options: a digest of only the fields the
+law depends on (:data:`reducer.digest.FE_LAW_FIELDS`: both gears' tooth geometry, face widths and body radii, the
+material's elastic constants), so a design that differs in a bearing, a mass, the mesh's springs, a tooth error or
+a case (a Monte Carlo sample, a sweep, an edited copy) finds the shipped design's table, and one whose teeth, bodies
+or elastic constants differ in any digit has none here and is told how to compute one. The file name is built from
+the key (32 hex digits), never read from a file.
 """
 
 from __future__ import annotations
@@ -87,9 +91,10 @@ def packaged_fe_pair_law(design, options: dict | None = None, root: Path | None 
     key = key_of(design, options, root)
     path = table_path(key, root)
     if not path.is_file():
-        raise DesignError(f"design {design.name!r}: no committed FE pair-law table for its numbers and the FE options "
-                          f"(key {key}); compute it with 'python -m fe pairlaw --design PATH' (the extra [fe]; "
-                          "cached), or '--write' in a checkout to commit it")
+        raise DesignError(f"design {design.name!r}: no committed FE pair-law table for its tooth geometry, "
+                          f"body radii and elastic constants and the FE options (key {key}); compute it with "
+                          "'python -m fe pairlaw --design PATH' (the extra [fe]; cached), or '--write' in a "
+                          "checkout to commit it")
     return fe_pair_law(load_arrays(path, key))
 
 
@@ -103,6 +108,7 @@ def pair_law_of(design, compliance_model: str | None = None) -> FEPairLaw | None
         return None
     if not has_packaged(design):
         raise DesignError(f"design {design.name!r}: compliance_model 'fe' needs its FE pair-law tables and none are "
-                          "committed for its numbers; compute them with 'python -m fe pairlaw --design PATH --write' "
-                          "(the extra [fe]) or choose compliance_model 'potential_energy'")
+                          "committed for its tooth geometry, body radii and elastic constants; compute them with "
+                          "'python -m fe pairlaw --design PATH --write' (the extra [fe]) or choose compliance_model "
+                          "'potential_energy'")
     return packaged_fe_pair_law(design)

@@ -158,6 +158,23 @@ def test_a_design_without_committed_tables_is_refused_in_one_line():
         model.build_params(design, case, stiffness_model="ltca", compliance_model="beams")
 
 
+def test_a_design_with_another_clearance_builds_with_the_shipped_law():
+    """A Monte Carlo sample or an edited copy that changes a bearing's clearance keeps its teeth: the FE law's params
+    build from the shipped design's committed table (the key holds only what the law depends on)."""
+    design = load_design()
+    bearing = dataclasses.replace(design.planetary_bearing,
+                                  radial_clearance_m=design.planetary_bearing.radial_clearance_m + 5e-6)
+    edited = dataclasses.replace(design, planetary_bearing=bearing, name="sample_3")
+    case = design.case("vp360")
+    p = model.build_params(edited, case, stiffness_model="ltca", compliance_model="fe")
+    nominal = model.build_params(design, case, stiffness_model="ltca", compliance_model="fe")
+    assert isinstance(p.pair_compliance, FEPairLaw) and p.fe_scratch is not None
+    for f in FEPairLaw._fields:
+        assert np.array_equal(np.asarray(getattr(p.pair_compliance, f)),
+                              np.asarray(getattr(nominal.pair_compliance, f)))
+    assert p.k_mesh == nominal.k_mesh and p.clr_pb == nominal.clr_pb + 5e-6
+
+
 def test_the_result_names_its_compliance_model():
     """A lumped result says which tooth-pair compliance it ran with (``lumped_compliance_model``): for ``ltca`` the
     law's type (whether the params came ready or not), for ``ltca_linear`` the one asked for, none without tooth pairs

@@ -5,6 +5,7 @@ refused."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import shutil
 import subprocess
 import sys
@@ -59,6 +60,69 @@ def test_a_changed_design_has_no_table_and_is_told_how():
     assert ft.has_packaged(design) and not ft.has_packaged(other)
     with pytest.raises(DesignError, match=r"no committed FE pair-law table .*python -m fe pairlaw"):
         ft.packaged_fe_pair_law(other)
+
+
+def _arrays_equal(a, b) -> bool:
+    return all(np.array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f))) for f in a._fields)
+
+
+@pytest.mark.parametrize("path", shipped_designs(), ids=lambda p: p.stem)
+def test_a_design_that_keeps_its_teeth_finds_the_shipped_table(path):
+    """What the law does not depend on (docs/fe-validation.md section 4: bearings, masses, the mesh's springs, the
+    cases, the tooth errors, which enter the LTCA as gaps) leaves the key alone: a Monte Carlo sample, a sweep or an
+    edited copy reads the shipped design's table, the same arrays."""
+    design = load_design(path)
+    nominal = ft.packaged_fe_pair_law(design)
+    bearing = dataclasses.replace(design.planetary_bearing, radial_clearance_m=design.planetary_bearing.
+                                  radial_clearance_m + 7e-6)
+    gear = dataclasses.replace(design.output_gear, mass_kg=design.output_gear.mass_kg * 1.2)
+    name, case = next(iter(design.cases.items()))
+    cases = dict(design.cases, **{name: case.with_changes(input_speed_rad_per_s=case.input_speed_rad_per_s * 0.7)})
+    z2 = design.plate_gear.teeth
+    errors = dataclasses.replace(design.tooth_errors, plate_pitch_deviations_m=tuple(
+        4e-6 * math.sin(2 * math.pi * 3 * k / z2) for k in range(z2)))
+    edited = {"bearing clearance": dataclasses.replace(design, planetary_bearing=bearing),
+              "mass": dataclasses.replace(design, output_gear=gear),
+              "case": dataclasses.replace(design, cases=cases, name="my_copy"),
+              "tooth errors": dataclasses.replace(design, tooth_errors=errors)}
+    for what, other in edited.items():
+        assert ft.key_of(other) == ft.key_of(design), what
+        assert _arrays_equal(ft.packaged_fe_pair_law(other), nominal), what
+
+
+@pytest.mark.parametrize("path", shipped_designs(), ids=lambda p: p.stem)
+def test_a_design_with_other_teeth_or_material_is_refused_in_one_line(path):
+    design = load_design(path)
+    g1, g2 = design.output_gear, design.plate_gear
+    module = dict(output_gear=dataclasses.replace(g1, module_m=g1.module_m * 1.01),
+                  plate_gear=dataclasses.replace(g2, module_m=g2.module_m * 1.01))
+    edited = {"module": dataclasses.replace(design, **module),
+              "face width": dataclasses.replace(design, plate_gear=dataclasses.replace(
+                  g2, face_width_m=g2.face_width_m * 0.9)),
+              "profile shift": dataclasses.replace(design, output_gear=dataclasses.replace(g1, shift=g1.shift + 0.01)),
+              "Young's modulus": dataclasses.replace(design, material=dataclasses.replace(
+                  design.material, youngs_modulus_Pa=design.material.youngs_modulus_Pa * 1.01))}
+    for what, other in edited.items():
+        assert not ft.has_packaged(other), what
+        with pytest.raises(DesignError) as err:
+            ft.packaged_fe_pair_law(other)
+        msg = str(err.value)
+        assert "\n" not in msg and repr(design.name) in msg and "python -m fe pairlaw" in msg, what
+        with pytest.raises(DesignError, match=r"python -m fe pairlaw --design PATH --write"):
+            ft.pair_law_of(other, "fe")
+
+
+def test_the_index_records_the_hash_in_the_key():
+    """index.json keeps the whole design's digest (a record) and the digest of the fields in the key; the key is
+    the FE options' and that digest's."""
+    from reducer.digest import fe_law_design_hash
+
+    index = ft.read_index()
+    for path in shipped_designs():
+        design = load_design(path)
+        entry = index["tables"][ft.key_of(design)]
+        assert entry["design"] == design.name
+        assert entry["fe_law_design_sha256"] == fe_law_design_hash(design)
 
 
 def test_a_damaged_or_misnamed_table_is_refused(tmp_path):
