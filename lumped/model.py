@@ -519,8 +519,8 @@ def _pe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
 def _fe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                          slack, acc, fs, i):
     return kept_mesh_forces_fe_into(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table,
-                                    out, slack, acc, fs[5], fs[0], fs[1], fs[2], fs[3], fs[4], fs[7][i], fs[8][i],
-                                    fs[9][i])
+                                    out, slack, acc, fs[5], fs[0], fs[1], fs[2], fs[3], fs[4], fs[6][i], fs[7][i],
+                                    fs[8][i])
 
 
 def _is_fe_law(pc) -> bool:
@@ -552,7 +552,7 @@ def _pe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y
 
 def _fe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
     return table_mesh_forces_fe_into(pc, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta,
-                                     out, fs[0], fs[2], fs[4], fs[6], fs[7][i], fs[8][i], fs[9][i])
+                                     out, fs[0], fs[6][i], fs[7][i], fs[8][i])
 
 
 def _no_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):

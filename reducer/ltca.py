@@ -993,13 +993,12 @@ of the kept contacts plus one (0: none kept yet), that of row 0 whether the kept
 @register_jitable
 def kept_fe_scratch(n_plates, n):
     """The lumped mesh's scratch of the FE pair law for ``n_plates`` plates of up to ``n`` closed contacts each:
-    :func:`fe_scratch`'s five arrays, then ``win`` (2, 2) int64, ``gaps`` (n, N_COLUMNS) (the moved gaps of
-    :func:`table_mesh_forces_fe_into`), ``keep`` (n_plates, FE_KEEP_ROWS, n), ``keep_K`` and ``keep_LU`` (n_plates,
-    n, n) (each plate's kept contacts' state, coupling and factorised Newton matrix,
+    :func:`fe_scratch`'s five arrays, then ``win`` (2, 2) int64, ``keep`` (n_plates, FE_KEEP_ROWS, n), ``keep_K`` and
+    ``keep_LU`` (n_plates, n, n) (each plate's kept contacts' state, coupling and factorised Newton matrix,
     :func:`kept_mesh_forces_fe_into`)."""
     vec, ints, ok, K, J = fe_scratch(n)
-    return (vec, ints, ok, K, J, np.zeros((2, 2), dtype=np.int64), np.zeros((n, N_COLUMNS)),
-            np.zeros((n_plates, FE_KEEP_ROWS, n)), np.zeros((n_plates, n, n)), np.zeros((n_plates, n, n)))
+    return (vec, ints, ok, K, J, np.zeros((2, 2), dtype=np.int64), np.zeros((n_plates, FE_KEEP_ROWS, n)),
+            np.zeros((n_plates, n, n)), np.zeros((n_plates, n, n)))
 
 
 @register_jitable(_nrt=False)
@@ -1123,43 +1122,46 @@ def _lu_solve_into(A, m, piv, r):
 
 @register_jitable(_nrt=False)
 def table_mesh_forces_fe_into(law, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out,
-                              vec, ok, J, gaps, keep, keep_K, keep_LU):
+                              vec, keep, keep_K, keep_LU):
     """:func:`table_mesh_forces` for the FE pair law: the ``nc`` contacts that :func:`kept_mesh_forces_fe_into` kept
     at the poses ``ref``, each gap moved to first order as there, their closing speeds at the new state, their
     positions, which carry and their coupling those of ``ref`` (the positions move by the travel over a pitch,
     below 1e-6 of a pitch at PAIR_REUSE_TRAVEL); their loads one Newton step from the kept ones with the kept
     factorised Newton matrix (the residual of the law at the new gaps and speeds exact; the step's error second
-    order in the travel, as the potential-energy table's gaps are). Scratch ``vec``, ``ok``, ``J`` as
-    :func:`mesh_forces_fe_into` (``J`` unused), ``gaps`` (n, N_COLUMNS) (only its gap column is used)."""
+    order in the travel, as the potential-energy table's gaps are). Scratch ``vec`` as :func:`mesh_forces_fe_into`
+    (its residual row only: one pass over the contacts, no state written but the kept factorisation)."""
     for q in range(6):
         out[q] = 0.0
     if nc == 0:
         return
     dx1, dy1, dth1 = x1 - ref[0], y1 - ref[1], th1 - ref[2]
     dx2, dy2, dth2 = x2 - ref[3], y2 - ref[4], th2 - ref[5]
-    q, closing, f = vec[0], vec[2], vec[3]
+    r = vec[4]
+    # the law's residual at the kept loads, to first order in the gaps' and speeds' changes (it is 0 at the kept
+    # state: the loads solve it there to 1e-12); one pass, nothing stored but the residual
     for c in range(nc):
         px, py = table[c, C_PX], table[c, C_PY]
         fx, fy = table[c, C_FX], table[c, C_FY]
         d1x, d1y = dx1 - dth1 * (py - ref[1]), dy1 + dth1 * (px - ref[0])
         d2x, d2y = dx2 - dth2 * (py - ref[4]), dy2 + dth2 * (px - ref[3])
-        gaps[c, C_GAP] = table[c, C_GAP] + (d1x - d2x) * fx + (d1y - d2y) * fy
+        g0 = table[c, C_GAP]
+        gap = g0 + (d1x - d2x) * fx + (d1y - d2y) * fy
         u1x, u1y = v1x - w1 * (py - y1), v1y + w1 * (px - x1)
         u2x, u2y = v2x - w2 * (py - y2), v2y + w2 * (px - x2)
-        closing[c] = -((u1x - u2x) * fx + (u1y - u2y) * fy)
-        q[c] = keep[0, c]
-        ok[c] = keep[1, c] > 0.0
-        f[c] = keep[2, c]
-    r = vec[4]
-    # the law's residual at the kept loads, to first order in the gaps' and speeds' changes (it is 0 at the kept
-    # state: the loads solve it there to 1e-12)
-    for c in range(nc):
-        r[c] = keep[4, c] * (gaps[c, C_GAP] - table[c, C_GAP]) - keep[5, c] * (closing[c] - keep[6, c])
+        closing = -((u1x - u2x) * fx + (u1y - u2y) * fy)
+        r[c] = keep[4, c] * (gap - g0) - keep[5, c] * (closing - keep[6, c])
     _kept_newton_matrix(keep, keep_K, keep_LU, nc)
     _lu_solve_into(keep_LU, nc, keep[3], r)
     for c in range(nc):
-        f[c] = max(f[c] - r[c], 0.0)
-    _fe_sum_into(table, nc, f, out)
+        f = max(keep[2, c] - r[c], 0.0)
+        if f <= 0.0:
+            continue
+        out[0] += f * table[c, C_FX]
+        out[1] += f * table[c, C_FY]
+        out[2] += f * table[c, C_ARM1]
+        out[3] += f * table[c, C_ARM2]
+        out[4] += f
+        out[5] += 1.0
 
 
 @register_jitable(_nrt=False)
