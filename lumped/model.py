@@ -65,6 +65,7 @@ from reducer.ltca import (
     PAIR_SLACK_SAFETY,
     PAIR_TABLE_COLUMNS,
     PAIR_WINDOW_TEETH,
+    kept_fe_views,
     kept_mesh_forces,
     kept_mesh_forces_fe_into,
     mesh_travel,
@@ -518,9 +519,18 @@ def _pe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y
 
 def _fe_pair_mesh_forces(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
                          slack, acc, fs, i):
+    return _fe_pair_mesh_forces_into(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table,
+                                     out, slack, acc, fs, i)
+
+
+# _nrt=False: the scratch's views made and passed without reference counting (the dispatcher above keeps it for the
+# potential-energy path, whose kept_mesh_forces allocates)
+@register_jitable(_nrt=False)
+def _fe_pair_mesh_forces_into(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table, out,
+                              slack, acc, fs, i):
+    win, vec, ints, ok, K, J, keep, keep_K, keep_LU = kept_fe_views(fs, i)
     return kept_mesh_forces_fe_into(g, pc, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, window, beta, table,
-                                    out, slack, acc, fs[5], fs[0], fs[1], fs[2], fs[3], fs[4], fs[6][i], fs[7][i],
-                                    fs[8][i])
+                                    out, slack, acc, win, vec, ints, ok, K, J, keep, keep_K, keep_LU)
 
 
 def _is_fe_law(pc) -> bool:
@@ -551,8 +561,9 @@ def _pe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y
 
 
 def _fe_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):
+    win, vec, ints, ok, K, J, keep, keep_K, keep_LU = kept_fe_views(fs, i)
     return table_mesh_forces_fe_into(pc, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta,
-                                     out, fs[0], fs[6][i], fs[7][i], fs[8][i])
+                                     out, vec, keep, keep_K, keep_LU)
 
 
 def _no_table_forces(pc, fs, i, table, nc, ref, x1, y1, th1, v1x, v1y, w1, x2, y2, th2, v2x, v2y, w2, beta, out):

@@ -992,13 +992,26 @@ of the kept contacts plus one (0: none kept yet), that of row 0 whether the kept
 
 @register_jitable
 def kept_fe_scratch(n_plates, n):
-    """The lumped mesh's scratch of the FE pair law for ``n_plates`` plates of up to ``n`` closed contacts each:
-    :func:`fe_scratch`'s five arrays, then ``win`` (2, 2) int64, ``keep`` (n_plates, FE_KEEP_ROWS, n), ``keep_K`` and
-    ``keep_LU`` (n_plates, n, n) (each plate's kept contacts' state, coupling and factorised Newton matrix,
-    :func:`kept_mesh_forces_fe_into`)."""
-    vec, ints, ok, K, J = fe_scratch(n)
-    return (vec, ints, ok, K, J, np.zeros((2, 2), dtype=np.int64), np.zeros((n_plates, FE_KEEP_ROWS, n)),
-            np.zeros((n_plates, n, n)), np.zeros((n_plates, n, n)))
+    """The lumped mesh's scratch of the FE pair law for ``n_plates`` plates of up to ``n`` (>= 2) closed contacts
+    each, in four arrays (each array the params carry costs a reference count in every compiled call that takes
+    them, docs/benchmarks.md): ``(rows, squares, ints, ok)``, float (FE_SCRATCH_ROWS + n_plates FE_KEEP_ROWS, n),
+    float (2 + 2 n_plates, n, n), int64 (4, n), bool (n,); :func:`kept_fe_views` gives a plate's arrays of
+    :func:`kept_mesh_forces_fe_into` as views of them."""
+    return (np.zeros((FE_SCRATCH_ROWS + n_plates * FE_KEEP_ROWS, n)), np.zeros((2 + 2 * n_plates, n, n)),
+            np.zeros((4, n), dtype=np.int64), np.zeros(n, dtype=np.bool_))
+
+
+@register_jitable(inline='always')
+def kept_fe_views(fs, i):
+    """Plate ``i``'s views of :func:`kept_fe_scratch` ``fs``: ``(win, vec, ints, ok, K, J, keep, keep_K, keep_LU)``,
+    :func:`fe_scratch`'s arrays ((FE_SCRATCH_ROWS, n), (2, n) int64, (n,) bool, (n, n), (n, n)), the window ``win``
+    (its first two columns of two rows: :func:`mesh_window`), the plate's kept state (FE_KEEP_ROWS, n), kept coupling
+    and factorised Newton matrix (n, n): slices along the first axis (contiguous views, no allocation)."""
+    rows, squares, ints4, ok = fs
+    n_plates = (squares.shape[0] - 2) // 2
+    keep = rows[FE_SCRATCH_ROWS + i * FE_KEEP_ROWS:FE_SCRATCH_ROWS + (i + 1) * FE_KEEP_ROWS]
+    return (ints4[2:4], rows[:FE_SCRATCH_ROWS], ints4[:2], ok, squares[0], squares[1], keep, squares[2 + i],
+            squares[2 + n_plates + i])
 
 
 @register_jitable(_nrt=False)
