@@ -28,7 +28,9 @@ import time
 from pathlib import Path
 
 from cli.options import (
+    STUDY_COMPLIANCE_NOTE,
     add_case_option,
+    add_compliance_option,
     add_design_option,
     add_duration_option,
     add_json_option,
@@ -77,6 +79,12 @@ def register(subparsers) -> None:
                    help="mesh stiffness model of the lumped solver instead of the design's mesh.stiffness_model; "
                    "ltca (the loaded tooth contact analysis) is the one that reads [tooth_errors], so pitch errors "
                    "move the statistics only with it")
+    add_compliance_option(p, what="every sample's tooth pairs (the lumped solver with --lumped-stiffness-model ltca "
+                          "or ltca_linear, or a design whose mesh.stiffness_model is one of them; MuJoCo's involute "
+                          "contact)", note=STUDY_COMPLIANCE_NOTE + "; under fe a --vary of a field the FE pair law "
+                          "depends on (either gear's tooth geometry, face width or body radius, E, nu) is refused "
+                          "before any run: the law's tables are computed per tooth geometry and none is committed "
+                          "for a varied one (docs/montecarlo.md)")
     add_duration_option(p, help="simulated time of every sample, s (default: ramp + settle + 1.05 crank "
                         "revolutions)")
     add_settle_option(p)
@@ -119,6 +127,15 @@ def run(args: argparse.Namespace) -> int:
     with open(design.path, "rb") as fh:
         data = tomllib.load(fh)
     varies = M.parse_vary(args.vary, design)
+    options = S.solver_options(args.solvers)
+    if args.lumped_stiffness_model is not None:
+        options["stiffness_model"] = args.lumped_stiffness_model
+    from studies import compliance
+
+    # a sample whose varied field the FE pair law depends on has no committed table: refused now, not at sample 0
+    compliance_model = compliance.check_study(design, [(args.solvers, options)], args.compliance_model,
+                                              varied=[(v.field.name, v.field.path) for v in varies])
+    options = compliance.run_options(args.solvers, options, design, args.compliance_model)
     nominal_case = design.case(case_name)
     overrides = {k: getattr(base, k) for k in ("input_speed_rad_per_s", "load_torque_N_m", "duration_s",
                                                "ramp_time_s") if getattr(base, k) != getattr(nominal_case, k)}
@@ -144,9 +161,6 @@ def run(args: argparse.Namespace) -> int:
 
     for j in range(args.samples):  # every sample checked before any work; none kept (memory: one at a time)
         sample(j)
-    options = S.solver_options(args.solvers)
-    if args.lumped_stiffness_model is not None:
-        options["stiffness_model"] = args.lumped_stiffness_model
     from reducer.io import OutputDir
 
     out = Path(args.out)
@@ -156,11 +170,11 @@ def run(args: argparse.Namespace) -> int:
             out_dir.path(name)  # a foreign file of an output's name is refused before the study, not after
         cache_dir = None if args.no_cache else out_dir.owned_folder("cache")
         return _study(args, M, design, case_name, case_of, sample, options, settle, spec, varies, values, out,
-                      out_dir, cache_dir)
+                      out_dir, cache_dir, compliance_model)
 
 
 def _study(args, M, design, case_name, case_of, sample, options, settle, spec, varies, values, out, out_dir,
-           cache_dir) -> int:
+           cache_dir, compliance_model) -> int:
     from tqdm import tqdm
 
     from reducer.errors import ThreeRingError
@@ -223,6 +237,7 @@ def _study(args, M, design, case_name, case_of, sample, options, settle, spec, v
     doc = M.study_document(design, case_name, nominal_task.case, varies, options, solver=args.solvers,
                            samples=args.samples, seed=args.seed, spec=spec, workers=workers, wall=wall, pct=pct,
                            nominal=nominal.stats, columns=columns, cached=cached, computed=len(results) - cached)
+    doc["compliance_model"] = compliance_model  # the tooth pairs' (given or the default); None: the runs have none
     doc["runs_resumed"] = len(kept)  # finished by an earlier, stopped run of this study (its journal)
     doc["cluster_start_s"] = started  # a local cluster's start (or the connection to a scheduler)
     doc["tasks_wall_s"] = tasks_wall  # from the first submission to the last result

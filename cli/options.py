@@ -96,14 +96,20 @@ def add_contact_option(parser: argparse.ArgumentParser, flag: str = "--contact",
                         + contact_help(choices, marked or default))
 
 
-def add_compliance_option(parser: argparse.ArgumentParser, *, what: str) -> None:
-    """--compliance-model: the tooth-pair compliance (reducer.compliance.COMPLIANCE_MODELS) of ``what``."""
+def add_compliance_option(parser: argparse.ArgumentParser, *, what: str, note: str = "") -> None:
+    """--compliance-model: the tooth-pair compliance (reducer.compliance.COMPLIANCE_MODELS) of ``what``; ``note``:
+    what else the command says about it (appended to the help)."""
     from reducer.compliance_models import COMPLIANCE_MODELS, DEFAULT_COMPLIANCE_MODEL
 
     parser.add_argument("--compliance-model", choices=COMPLIANCE_MODELS, default=None,
                         help=f"tooth-pair compliance of {what}: potential_energy (independent teeth) or fe (the "
                         "design's committed FE pair law, docs/fe-validation.md section 4; a design without one is "
-                        f"refused); default {DEFAULT_COMPLIANCE_MODEL}")
+                        f"refused); default {DEFAULT_COMPLIANCE_MODEL}" + (f"; {note}" if note else ""))
+
+
+STUDY_COMPLIANCE_NOTE = ("a run with a Table-2 mesh (a spring of the design's k_m) or a convex-piece MuJoCo contact "
+                         "has no tooth pairs and ignores it")
+"""What ``--compliance-model`` of a study does to the runs without tooth pairs (as compare's Table-2 columns)."""
 
 
 def add_timestep_option(parser: argparse.ArgumentParser) -> None:

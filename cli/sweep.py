@@ -19,7 +19,9 @@ import time
 from pathlib import Path
 
 from cli.options import (
+    STUDY_COMPLIANCE_NOTE,
     add_case_option,
+    add_compliance_option,
     add_contact_option,
     add_design_option,
     add_duration_option,
@@ -55,6 +57,9 @@ def register(subparsers) -> None:
                        "once per load torque)")
     add_support_crank_option(p, help="lumped variant: free (13 DOF, the mechanism, as the statics and MuJoCo; "
                              "default) or prescribed (the paper's 12 DOF)")
+    add_compliance_option(p, what="every point's tooth pairs (MuJoCo's involute contact; the lumped solver when the "
+                          "design's mesh.stiffness_model is ltca or ltca_linear)", note=STUDY_COMPLIANCE_NOTE
+                          + "; the sweep's statics use the design's k_m spring either way (docs/sweeps.md)")
     length = p.add_mutually_exclusive_group()
     add_duration_option(length, help="simulated time of every point, s (default: ramp + settle + 1.05 crank "
                         "revolutions at the point's speed)")
@@ -89,6 +94,11 @@ def run(args: argparse.Namespace) -> int:
     # the base case (with --duration and its ramp fitted as every other command fits it)
     design, case_name, base = resolve_case(argparse.Namespace(design=args.design, case=args.case,
                                                               duration=args.duration))
+    from studies import compliance
+
+    # a sweep varies no design field: under fe only the design's own FE table is checked here, before any run
+    compliance_model = compliance.check_study(design, list(options.items()), args.compliance_model)
+    options = {s: compliance.run_options(s, o, design, args.compliance_model) for s, o in options.items()}
     points = S.grid(rpms, torques)
     cases = [S.point_case(base, pt, settle_s=settle, duration_s=args.duration, full=args.full) for pt in points]
     from reducer.io import OutputDir
@@ -100,11 +110,11 @@ def run(args: argparse.Namespace) -> int:
             out_dir.path(name)  # a foreign file of an output's name is refused before the sweep, not after
         cache_dir = None if args.no_cache else out_dir.owned_folder("cache")
         return _run(args, S, design, case_name, base, solvers, options, rpms, torques, points, cases, settle, spec,
-                    out, out_dir, cache_dir)
+                    out, out_dir, cache_dir, compliance_model)
 
 
 def _run(args, S, design, case_name, base, solvers, options, rpms, torques, points, cases, settle, spec, out,
-         out_dir, cache_dir) -> int:
+         out_dir, cache_dir, compliance_model) -> int:
     runs = tuple((s, tuple(sorted(options[s].items()))) for s in solvers)
     tasks = [S.PointTask(index=j, point=pt, design=design, case_name=case_name, case=c, runs=runs,
                          settle_s=settle) for j, (pt, c) in enumerate(zip(points, cases, strict=True))]
@@ -145,6 +155,8 @@ def _run(args, S, design, case_name, base, solvers, options, rpms, torques, poin
         "solvers": list(solvers),
         "lumped_support_crank": args.lumped_support_crank if "lumped" in solvers else None,
         "mbsim_contact": args.mbsim_contact if "mbsim" in solvers else None,
+        # the tooth pairs' compliance model (given or the default); None: no run of the sweep has tooth pairs
+        "compliance_model": compliance_model,
         "settle_s": settle,
         "duration": ("given" if args.duration is not None else "full" if args.full else "short"),
         "base_case": {"ramp_time_s": base.ramp_time_s, "gravity_m_per_s2": base.gravity_m_per_s2,
@@ -161,6 +173,7 @@ def _run(args, S, design, case_name, base, solvers, options, rpms, torques, poin
         "runs_computed": len(run_info) - cached,
         "runs_from_cache": cached,
         "contact_calibrations_N_m": calibrated,
+        "compliance_model": compliance_model,
         "workers": workers,
         "scheduler": spec.scheduler,
         "wall_time_s": wall,

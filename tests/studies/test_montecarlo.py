@@ -322,3 +322,107 @@ def test_pitch_errors_move_the_sharing_through_the_ltca_mesh(tmp_path, capsys):
     nominal = summary["load_sharing_max_nominal"]
     ls = [float(r["load_sharing_max"]) for r in _csv(out / "montecarlo.csv")]
     assert all(abs(x - nominal) > 1e-4 for x in ls) and max(ls) > nominal + 0.01, (nominal, ls)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# --compliance-model: the tooth pairs' compliance in every run, refused up front for a varied tooth field under fe
+# ---------------------------------------------------------------------------------------------------------------
+
+# the shortest study the crank-revolution window allows: one sample at 1200 r/min (0.17 s simulated) on one worker
+FAST = ["--samples", "1", "--seed", "1", "--rpm", "1200", "--workers", "1"]
+
+
+def test_compliance_model_fe_reaches_every_run_and_a_bearing_field_varies_under_it(design, tmp_path, capsys):
+    """--compliance-model fe with the lumped LTCA mesh, varying a bearing clearance (not a field of the FE pair law):
+    the study runs, and the sample's and the nominal run's results both say they evaluated the FE law
+    (``lumped_compliance_model``, read back from the run cache); the torque balance holds under it (mean mesh force
+    T / (N r_b1) within 1e-3, the bound of the MuJoCo test above)."""
+    import xarray as xr
+
+    from reducer.gears import InternalPair
+
+    out = tmp_path / "fe"
+    assert main(["montecarlo", *FAST, "--vary", f"{CLEARANCE}=uniform(2 um, 10 um)", "--lumped-stiffness-model",
+                 "ltca", "--compliance-model", "fe", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["compliance_model"] == "fe"
+    assert summary["solver_options"] == {"support_crank": "free", "stiffness_model": "ltca", "compliance_model": "fe"}
+    results = sorted((out / "cache").glob("lumped-*.nc"))
+    assert len(results) == 2  # the sample and the nominal run
+    for path in results:
+        with xr.open_dataset(path) as ds:
+            assert ds.attrs["lumped_compliance_model"] == "fe" and ds.attrs["lumped_stiffness_model"] == "ltca"
+    f0 = 1100.0 / (design.layout.n_plates * InternalPair.from_design(design).base_radius1)
+    for p in ("n1", "n2", "n3"):
+        assert abs(summary["nominal"][f"mesh_force_mean_{p}_N"] - f0) <= 1e-3 * f0
+
+
+@pytest.mark.parametrize(("argv", "field", "given"), [
+    (["--vary", "output_gear.tip_shortening=uniform(0 um, 10 um)", "--lumped-stiffness-model", "ltca",
+      "--compliance-model", "fe"], "output_gear.tip_shortening", True),
+    (["--vary", "plate_gear.shift=uniform(0, 0.01)", "--solvers", "mbsim", "--compliance-model", "fe"],
+     "plate_gear.shift", True),  # MuJoCo's involute contact (the default) evaluates the tooth pairs too
+    # after a bearing field: the varied tooth field is named, whatever the order
+    (["--vary", f"{CLEARANCE}=uniform(2 um, 10 um)", "--vary", "material.youngs_modulus=normal(0, 1 GPa)",
+      "--lumped-stiffness-model", "ltca_linear", "--compliance-model", "fe"], "material.youngs_modulus", True),
+    # no --compliance-model: the default, resolved when the study runs (here made "fe" as issue 20 will make it)
+    (["--vary", "output_gear.tip_shortening=uniform(0 um, 10 um)", "--lumped-stiffness-model", "ltca"],
+     "output_gear.tip_shortening", False),
+])
+def test_a_varied_tooth_field_under_fe_is_refused_before_any_run(argv, field, given, tmp_path, capsys,
+                                                                 monkeypatch):
+    from reducer import compliance_models
+
+    if not given:
+        monkeypatch.setattr(compliance_models, "DEFAULT_COMPLIANCE_MODEL", "fe")
+    out = tmp_path / "refused"
+    assert main(["montecarlo", *FAST, *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"threering montecarlo: error: --vary {field}: not allowed with "), err
+    assert ("--compliance-model fe" if given else "compliance model 'fe' (the default)") in err[0]
+    assert "computed per tooth geometry and none is committed for a varied one" in err[0]
+    assert "--compliance-model potential_energy" in err[0]
+    assert not out.exists()  # refused before the nominal run: no run, no journal, no table
+
+
+def test_a_varied_tooth_field_is_refused_only_when_the_runs_evaluate_the_tooth_pairs(design, monkeypatch):
+    """The refusal's rule (studies.compliance.check_study), no run: with the Table-2 mesh (the design's harmonic k_m)
+    or a convex-piece contact the compliance does not matter, so a tooth field varies under fe; under
+    potential_energy (given, or the default) it varies with the tooth pairs."""
+    from reducer import compliance_models
+    from reducer.errors import DesignError
+    from studies import compliance
+
+    tip = [("output_gear.tip_shortening", ("output_gear", "tip_shortening"))]
+    table2 = [("lumped", {"support_crank": "free"})]
+    ltca = [("lumped", {"support_crank": "free", "stiffness_model": "ltca"})]
+    assert compliance.check_study(design, table2, "fe", varied=tip) is None
+    assert compliance.check_study(design, [("mbsim", {"contact_model": "planar"})], "fe", varied=tip) is None
+    assert compliance.check_study(design, ltca, "potential_energy", varied=tip) == "potential_energy"
+    assert compliance.check_study(design, ltca, None, varied=tip) == compliance_models.DEFAULT_COMPLIANCE_MODEL
+    assert compliance.check_study(design, ltca, "fe",
+                                  varied=[("layout.bearing_offset", ("layout", "bearing_offset"))]) == "fe"
+    with pytest.raises(DesignError, match="--vary output_gear.tip_shortening: not allowed with --compliance-model fe"):
+        compliance.check_study(design, ltca, "fe", varied=tip)
+    monkeypatch.setattr(compliance_models, "DEFAULT_COMPLIANCE_MODEL", "fe")
+    with pytest.raises(DesignError, match=r"compliance model 'fe' \(the default\)"):
+        compliance.check_study(design, ltca, None, varied=tip)
+
+
+def test_without_the_option_the_run_options_and_keys_are_unchanged(design):
+    """The option enters a run's options (its cache key, the study key) only when given and only for a run with
+    tooth pairs: a study without it keeps the keys it had; a Table-2 run keeps its key with it."""
+    from studies import compliance
+    from studies.cache import cache_key
+
+    case = design.case("vp360")
+    ltca = {"support_crank": "free", "stiffness_model": "ltca"}
+    table2 = {"support_crank": "free"}
+    assert compliance.run_options("lumped", ltca, design, None) == ltca
+    assert compliance.run_options("lumped", table2, design, "fe") == table2
+    assert compliance.run_options("mbsim", {"contact_model": "mesh"}, design, "fe") == {"contact_model": "mesh"}
+    assert compliance.run_options("mbsim", {"contact_model": "involute"}, design, "potential_energy") == {
+        "contact_model": "involute", "compliance_model": "potential_energy"}
+    with_fe = compliance.run_options("lumped", ltca, design, "fe")
+    assert with_fe == {**ltca, "compliance_model": "fe"}
+    assert cache_key(design, case, "lumped", with_fe) != cache_key(design, case, "lumped", ltca)

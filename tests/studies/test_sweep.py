@@ -240,3 +240,63 @@ def test_the_columns_of_judged_metrics_are_their_metrics_entries(design):
         spec = METRICS[family]
         assert column.endswith(suffix[spec.unit]), (column, spec.unit)
         assert spec.description in described[column] and family in described[column], column
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# --compliance-model: the tooth pairs' compliance of every run that has them
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _design_copy(tmp_path, **lines):
+    """A copy of the shipped design file with whole lines replaced (``old line start -> new line``)."""
+    from reducer.design import DEFAULT_DESIGN
+
+    text = DEFAULT_DESIGN.read_text(encoding="utf-8").splitlines()
+    for start, new in lines.values():
+        hits = [i for i, line in enumerate(text) if line.startswith(start)]
+        assert len(hits) == 1, start
+        text[hits[0]] = new
+    path = tmp_path / DEFAULT_DESIGN.name
+    path.write_text("\n".join(text) + "\n", encoding="utf-8")
+    return path
+
+
+def test_compliance_model_fe_reaches_a_lumped_ltca_run(design, tmp_path, capsys):
+    """A design whose mesh.stiffness_model is ltca (the mesh is not a field of the FE pair law: its committed
+    table serves it): the sweep's lumped run evaluates the FE law (``lumped_compliance_model`` of its cached
+    result), sweep.json says so, and the mean mesh force is still T / (N r_b1) within the sweep's TOL."""
+    import xarray as xr
+
+    path = _design_copy(tmp_path, mesh=("stiffness_model =", 'stiffness_model = "ltca"'))
+    out = tmp_path / "fe"
+    assert main(["sweep", "--design", str(path), "--rpm", "1200", "--torque", "1100", "--solvers", "lumped",
+                 "--workers", "1", "--compliance-model", "fe", "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["compliance_model"] == "fe"
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["compliance_model"] == "fe"
+    [result] = (out / "cache").glob("lumped-*.nc")
+    with xr.open_dataset(result) as ds:
+        assert ds.attrs["lumped_compliance_model"] == "fe" and ds.attrs["lumped_stiffness_model"] == "ltca"
+    f0 = _closed_form(design, 1100.0)
+    [row] = doc["rows"]
+    for p in S.plate_labels(design):
+        assert abs(row[f"mesh_force_mean_{p}_N"] - f0) <= TOL * f0
+
+
+def test_a_design_without_fe_tables_is_refused_before_any_run_under_fe(tmp_path, capsys):
+    """Another tooth geometry (W's tips shortened 0.40 mm instead of 0.46) has no committed FE pair-law table: under
+    --compliance-model fe with MuJoCo's involute contact the sweep stops before any run, naming the design and the
+    other choice; with the lumped Table-2 mesh alone (no tooth pairs) the option is ignored and nothing is refused."""
+    path = _design_copy(tmp_path, tip=("tip_shortening = \"0.46 mm\"", 'tip_shortening = "0.40 mm"'))
+    out = tmp_path / "refused"
+    assert main(["sweep", "--design", str(path), "--rpm", "360", "--torque", "1100", "--solvers", "mbsim",
+                 "--compliance-model", "fe", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "compliance_model 'fe' needs its FE pair-law tables" in err[0], err
+    assert "'potential_energy'" in err[0]
+    assert not out.exists()
+    from reducer.design import load_design
+    from studies import compliance
+
+    other = load_design(path)
+    assert compliance.check_study(other, [("lumped", S.solver_options("lumped"))], "fe") is None
