@@ -380,7 +380,7 @@ def test_a_varied_tooth_field_under_fe_is_refused_before_any_run(argv, field, gi
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"threering montecarlo: error: --vary {field}: not allowed with "), err
     assert ("--compliance-model fe" if given else "compliance model 'fe' (the default)") in err[0]
-    assert "computed per tooth geometry and none is committed for a varied one" in err[0]
+    assert "tables are computed per tooth geometry" in err[0] and "none is committed for a varied one" in err[0]
     assert "--compliance-model potential_energy" in err[0]
     assert not out.exists()  # refused before the nominal run: no run, no journal, no table
 
