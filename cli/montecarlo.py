@@ -9,6 +9,10 @@ solver (lumped by default) on the short run of ``compare`` at the case's (or --r
 ``OUT/montecarlo.csv``, ``OUT/montecarlo.nc``, ``OUT/percentiles.csv``, ``OUT/montecarlo.json`` and two figures; logic
 in :mod:`studies.montecarlo`; docs/montecarlo.md.
 
+``--compliance-model`` goes to every run with tooth pairs (the LTCA mesh, the involute contact) and into its key only
+when given; under ``fe`` (given or the default) a varied field of the FE pair law is refused with the other checks
+(:mod:`studies.compliance`: no FE table is committed for a varied tooth geometry).
+
 Every check is made before any run (the steady window by a dry run, the seed, ``--samples`` against the client's
 memory estimate, ``--workers`` against the cores and memory). Each finished run is journaled in ``OUT/resume/`` as it
 finishes (:class:`studies.montecarlo.Journal`); the same command run again after a stop resumes from it. The files

@@ -5,7 +5,8 @@ speed and torque), run by each solver of ``--solvers`` as ``threering compare`` 
 settle + one crank revolution at the point's speed; ``--full``: the case's duration), with the quasi-static
 reference beside it. Results are cached in ``OUT/cache`` (keys of :func:`studies.cache.cache_key`), so
 a rerun reuses them. Writes ``OUT/sweep.csv``, ``OUT/sweep.json`` and three figures; logic in
-:mod:`studies.sweep`; docs/sweeps.md.
+:mod:`studies.sweep`; docs/sweeps.md. ``--compliance-model`` goes to every run with tooth pairs (the involute
+contact, a design's LTCA mesh) and into its key only when given (:mod:`studies.compliance`).
 
 Exit status: 0 when the files are written; 2 for bad input or a diverged run.
 """
