@@ -83,12 +83,12 @@ def register(subparsers) -> None:
                    help="mesh stiffness model of the lumped solver instead of the design's mesh.stiffness_model; "
                    "ltca (the loaded tooth contact analysis) is the one that reads [tooth_errors], so pitch errors "
                    "move the statistics only with it")
-    add_compliance_option(p, what="every sample's tooth pairs (the lumped solver with --lumped-stiffness-model ltca "
-                          "or ltca_linear, or a design whose mesh.stiffness_model is one of them; MuJoCo's involute "
-                          "contact)", note=STUDY_COMPLIANCE_NOTE + "; under fe a --vary of a field the FE pair law "
-                          "depends on (either gear's tooth geometry, face width or body radius, E, nu) is refused "
-                          "before any run: the law's tables are computed per tooth geometry and none is committed "
-                          "for a varied one (docs/montecarlo.md)")
+    add_compliance_option(
+        p, what="every run of the study with tooth pairs (the lumped solver with --lumped-stiffness-model ltca or "
+        "ltca_linear, or a design whose mesh.stiffness_model is one of them; MuJoCo's involute contact)",
+        note=STUDY_COMPLIANCE_NOTE + "; under fe a --vary of a field the FE pair law depends on (either gear's tooth "
+        "geometry, face width or body radius, E, nu) is refused before any run: the law's tables are computed per "
+        "tooth geometry and none is committed for a varied one (docs/montecarlo.md)")
     add_duration_option(p, help="simulated time of every sample, s (default: ramp + settle + 1.05 crank "
                         "revolutions)")
     add_settle_option(p)

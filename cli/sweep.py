@@ -58,9 +58,10 @@ def register(subparsers) -> None:
                        "once per load torque)")
     add_support_crank_option(p, help="lumped variant: free (13 DOF, the mechanism, as the statics and MuJoCo; "
                              "default) or prescribed (the paper's 12 DOF)")
-    add_compliance_option(p, what="every point's tooth pairs (MuJoCo's involute contact; the lumped solver when the "
-                          "design's mesh.stiffness_model is ltca or ltca_linear)", note=STUDY_COMPLIANCE_NOTE
-                          + "; the sweep's statics use the design's k_m spring either way (docs/sweeps.md)")
+    add_compliance_option(
+        p, what="every run of the sweep with tooth pairs (MuJoCo's involute contact; the lumped solver when the "
+        "design's mesh.stiffness_model is ltca or ltca_linear)",
+        note=STUDY_COMPLIANCE_NOTE + "; the sweep's statics use the design's k_m spring either way (docs/sweeps.md)")
     length = p.add_mutually_exclusive_group()
     add_duration_option(length, help="simulated time of every point, s (default: ramp + settle + 1.05 crank "
                         "revolutions at the point's speed)")
