@@ -151,12 +151,22 @@ def run(args: argparse.Namespace) -> int:
 
     require_crank_revolution(args, case_of(design), settle)  # a dry run of the window: before the nominal run
     values = M.draw(varies, args.samples, args.seed)
+    model_check = None
+    if args.solvers == "mbsim":
+        # what the generated MuJoCo model cannot represent (a bearing clearance: its bushings are linear), for every
+        # sample before any run, not at the first sample after the nominal run
+        from mbsim.builder import check_design_for_model as model_check
+
+        model_check(design)
 
     def sample(j: int):
-        """Sample ``j``'s (design, case), built and checked by the loader (a bad drawn value named)."""
+        """Sample ``j``'s (design, case), built and checked by the loader (a bad drawn value named) and, for MuJoCo,
+        by the model's own check."""
         drawn = {v.field: values[k][j] for k, v in enumerate(varies)}
         try:
             d = M.sample_design(data, drawn)
+            if model_check is not None:
+                model_check(d)
             return d, case_of(d)
         except DesignError as exc:
             told = ", ".join(f"{f.name} = {M.table_value(f, x):.6g}" + (" (F_p)" if f.whole_list else "")

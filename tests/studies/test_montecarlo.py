@@ -426,3 +426,17 @@ def test_without_the_option_the_run_options_and_keys_are_unchanged(design):
     with_fe = compliance.run_options("lumped", ltca, design, "fe")
     assert with_fe == {**ltca, "compliance_model": "fe"}
     assert cache_key(design, case, "lumped", with_fe) != cache_key(design, case, "lumped", ltca)
+
+
+def test_a_sample_the_mujoco_model_cannot_represent_is_refused_before_any_run(tmp_path, capsys):
+    """MuJoCo's bushings are linear (mbsim.builder.check_design_for_model refuses a bearing clearance > 0): a
+    MuJoCo study drawing a clearance is refused for its first such sample, named with its drawn value, before the
+    nominal run (it used to fail at sample 0, after the nominal run had been spent); the lumped study of the same
+    draw runs (tested above)."""
+    out = tmp_path / "refused"
+    assert main(["montecarlo", *FAST, "--vary", f"{CLEARANCE}=uniform(2 um, 10 um)", "--solvers", "mbsim",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("threering montecarlo: error: sample 0 ("), err
+    assert "radial_clearance" in err[0] and "is not allowed in the MuJoCo model" in err[0]
+    assert not out.exists()  # no run, no journal, no table
