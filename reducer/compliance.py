@@ -367,19 +367,28 @@ def _law_row(law, i, delta):
 
 
 @register_jitable(_nrt=False)
-def pair_law_load(law, q, delta):
-    """(load N, stiffness dF/d(approach) N/m) of one pair at mirrored position ``q`` (``side p``) with the approach
-    ``delta`` (m): the FE single-pair law, linear in ``q`` between the tabulated positions (clamped at the ends)."""
+def law_rows(law, q):
+    """The two tabulated position rows around the mirrored position ``q`` and the weight of the second: ``(i0, i1,
+    w)``; at or beyond the table's ends one row (``i0 == i1``, ``w = 0``)."""
     x = (q - law.q0) / law.dq
     n_p = law.approach.shape[0]
     if x <= 0.0:
-        return _law_row(law, 0, delta)
+        return 0, 0, 0.0
     if x >= n_p - 1:
-        return _law_row(law, n_p - 1, delta)
+        return n_p - 1, n_p - 1, 0.0
     i = int(math.floor(x))
-    w = x - i
-    f0, s0 = _law_row(law, i, delta)
-    f1, s1 = _law_row(law, i + 1, delta)
+    return i, i + 1, x - i
+
+
+@register_jitable(_nrt=False)
+def pair_law_load(law, q, delta):
+    """(load N, stiffness dF/d(approach) N/m) of one pair at mirrored position ``q`` (``side p``) with the approach
+    ``delta`` (m): the FE single-pair law, linear in ``q`` between the tabulated positions (clamped at the ends)."""
+    i0, i1, w = law_rows(law, q)
+    if i0 == i1:
+        return _law_row(law, i0, delta)
+    f0, s0 = _law_row(law, i0, delta)
+    f1, s1 = _law_row(law, i1, delta)
     return (1.0 - w) * f0 + w * f1, (1.0 - w) * s0 + w * s1
 
 

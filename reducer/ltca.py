@@ -39,6 +39,7 @@ from reducer.compliance import (
     COMPLIANCE_MODELS,
     FEPairLaw,
     PairCompliance,
+    law_rows,
     law_segment,
     pair_compliance,
     pair_compliance_model,
@@ -1229,16 +1230,7 @@ def _fe_law_line_into(law, qc, delta, L, c):
     law at another approach in that line's interval without the position lookup and the binary searches): the
     interval, the weight between the two position rows and each row's piece (:func:`law_segment`), the
     slope."""
-    n_p = law.approach.shape[0]
-    x = (qc - law.q0) / law.dq
-    if x <= 0.0:
-        i0, i1, w = 0, 0, 0.0
-    elif x >= n_p - 1:
-        i0, i1, w = n_p - 1, n_p - 1, 0.0
-    else:
-        i0 = int(math.floor(x))
-        i1 = i0 + 1
-        w = x - i0
+    i0, i1, w = law_rows(law, qc)
     lo0, hi0, f0, s0, a0, k0 = law_segment(law, i0, delta)
     lo1, hi1, f1, s1, a1, k1 = law_segment(law, i1, delta)
     L[0, c] = max(lo0, lo1)
@@ -1258,20 +1250,11 @@ def _fe_law_lines_moved(law, q, L, m):
     row and the approach's interval) with the weight and the slope of the new position, bit for bit those of
     :func:`_fe_law_line_into` there (a piece's slope is the one it reports, except below zero approach, whose lines
     are dropped); any other is dropped (looked up at its first use)."""
-    n_p = law.approach.shape[0]
     for c in range(m):
         if not L[0, c] < L[1, c] or L[0, c] == -np.inf:
             L[0, c], L[1, c] = np.inf, -np.inf
             continue
-        x = (q[c] - law.q0) / law.dq
-        if x <= 0.0:
-            i0, i1, w = 0, 0, 0.0
-        elif x >= n_p - 1:
-            i0, i1, w = n_p - 1, n_p - 1, 0.0
-        else:
-            i0 = int(math.floor(x))
-            i1 = i0 + 1
-            w = x - i0
+        i0, i1, w = law_rows(law, q[c])
         if L[10, c] != i0 or L[11, c] != i1:
             L[0, c], L[1, c] = np.inf, -np.inf
             continue

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from reducer import compliance as cp
 from reducer import ltca
@@ -211,6 +212,14 @@ def test_per_step_forces_without_allocation_are_the_allocating_ones(model):
              np.empty((2, 2), dtype=np.int64), *ltca.fe_scratch(1))
 
 
+@njit
+def _lookups(law, qs, second, out):
+    """reducer.compliance.pair_law_load's (load, slope) at every position of ``qs`` and approach of ``second``."""
+    for a in range(qs.size):
+        for c in range(second.size):
+            out[a, c, 0], out[a, c, 1] = cp.pair_law_load(law, qs[a], second[c])
+
+
 def test_newton_law_lines_are_the_law_bit_for_bit():
     """The Newton solve's law lines (reducer.ltca._fe_law_at: the law kept as a line around the last approach of each
     contact, looked up again when the approach leaves its interval) give reducer.compliance.pair_law_load's load
@@ -235,12 +244,6 @@ def test_newton_law_lines_are_the_law_bit_for_bit():
                     f, s = ltca._fe_law_at(law, q, L, 0, second[c])
                     out[a, b, c, 0], out[a, b, c, 1] = f, s
 
-    @njit
-    def lookups(law, qs, second, out):
-        for a in range(qs.size):
-            for c in range(second.size):
-                out[a, c, 0], out[a, c, 1] = cp.pair_law_load(law, qs[a], second[c])
-
     for law in (_law(coupling=2e-10, curvature=0.3), packaged_fe_pair_law(load_design())):
         n_p = law.approach.shape[0]
         qs = law.q0 + law.dq * np.array([-1.5, 0.0, 0.37, 3.0, 5.5, n_p - 1.0, n_p - 1.25, n_p + 2.0])
@@ -251,7 +254,7 @@ def test_newton_law_lines_are_the_law_bit_for_bit():
         got = np.empty((qs.size, first.size, second.size, 2))
         lines(law, qs, first, second, got)
         want = np.empty((qs.size, second.size, 2))
-        lookups(law, qs, second, want)
+        _lookups(law, qs, second, want)
         np.testing.assert_array_equal(got, np.broadcast_to(want[:, None], got.shape))
         assert np.count_nonzero(want[..., 0] > 0) > 0.7 * want[..., 0].size
 
@@ -326,12 +329,6 @@ def test_law_lines_moved_to_other_positions_are_the_law_bit_for_bit():
                         out[a, b, e, c, 0], out[a, b, e, c, 1] = f, s
         return kept
 
-    @njit
-    def lookups(law, qs, second, out):
-        for a in range(qs.size):
-            for c in range(second.size):
-                out[a, c, 0], out[a, c, 1] = cp.pair_law_load(law, qs[a], second[c])
-
     for law in (_law(coupling=2e-10, curvature=0.3), packaged_fe_pair_law(load_design())):
         n_p = law.approach.shape[0]
         qa = law.q0 + law.dq * np.array([-1.5, 0.37, 3.2, n_p - 1.25, n_p + 2.0])
@@ -342,7 +339,7 @@ def test_law_lines_moved_to_other_positions_are_the_law_bit_for_bit():
         got = np.empty((qa.size, qb.size, ap.size, second.size, 2))
         kept = moved(law, qa, qb, ap, second, got)
         want = np.empty((qb.size, second.size, 2))
-        lookups(law, qb, second, want)
+        _lookups(law, qb, second, want)
         np.testing.assert_array_equal(got, np.broadcast_to(want[None, :, None], got.shape))
         # the lines survive most small moves (and so save their lookups): the test exercises the kept branch
         assert kept > 0.1 * got[..., 0].size
